@@ -1,0 +1,113 @@
+//! Hand-written policies to compare learnt ones against, and to drive the simulator before
+//! anything is trained: uniform random actions, always forward, and a reactive wanderer.
+
+use serde::{Deserialize, Serialize};
+
+use crate::action::DiscreteAction;
+use crate::rng::Rng;
+use crate::sensors::{RANGE_CENTRE, RANGE_LEFT, RANGE_RIGHT};
+
+/// A policy that needs no learning.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum BaselinePolicy {
+    /// Each step a uniformly random discrete action.
+    Random,
+    /// Always Forward: shows how far driving blind gets, and how often it collides.
+    Forward,
+    /// Forward until an IR sensor reads near or a move collides, then turn towards the side
+    /// with more room for a few steps: a reactive explorer with no memory.
+    Wander,
+}
+
+impl BaselinePolicy {
+    /// Every baseline, for listings and help.
+    pub const ALL: [BaselinePolicy; 3] = [Self::Random, Self::Forward, Self::Wander];
+
+    /// The policy's name as used on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Random => "random",
+            Self::Forward => "forward",
+            Self::Wander => "wander",
+        }
+    }
+
+    /// The policy called `name`, if there is one.
+    pub fn from_name(name: &str) -> Option<Self> {
+        Self::ALL.into_iter().find(|p| p.name() == name)
+    }
+}
+
+/// A running baseline with the little state the wanderer keeps between steps.
+#[derive(Debug, Clone)]
+pub struct BaselineAgent {
+    policy: BaselinePolicy,
+    rng: Rng,
+    turn: Option<(DiscreteAction, u32)>,
+}
+
+/// Range below which the wanderer turns away, metres.
+const WANDER_NEAR_M: f32 = 0.45;
+
+impl BaselineAgent {
+    /// A `policy` drawing its random choices from `seed`.
+    pub fn new(policy: BaselinePolicy, seed: u64) -> Self {
+        Self { policy, rng: Rng::new(seed), turn: None }
+    }
+
+    /// The next action given the latest ranges (left, centre, right) and whether the last move
+    /// collided.
+    pub fn act(&mut self, ranges: [f32; 3], collided: bool) -> DiscreteAction {
+        match self.policy {
+            BaselinePolicy::Random => DiscreteAction::ALL[self.rng.below(3) as usize],
+            BaselinePolicy::Forward => DiscreteAction::Forward,
+            BaselinePolicy::Wander => self.wander(ranges, collided),
+        }
+    }
+
+    fn wander(&mut self, ranges: [f32; 3], collided: bool) -> DiscreteAction {
+        if let Some((action, left)) = self.turn {
+            self.turn = (left > 1).then_some((action, left - 1));
+            return action;
+        }
+        let nearest = ranges[RANGE_LEFT].min(ranges[RANGE_CENTRE]).min(ranges[RANGE_RIGHT]);
+        let exploring_turn = self.rng.below(40) == 0;
+        if collided || nearest < WANDER_NEAR_M || exploring_turn {
+            let action = if ranges[RANGE_LEFT] >= ranges[RANGE_RIGHT] {
+                DiscreteAction::Left
+            } else {
+                DiscreteAction::Right
+            };
+            // 1.0 rad/s for 0.2 s is 11.5° a step: 2 to 9 steps turn 23° to 103°.
+            let steps = 2 + self.rng.below(8);
+            self.turn = Some((action, steps - 1));
+            action
+        } else {
+            DiscreteAction::Forward
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn wanderer_turns_towards_the_open_side_when_near() {
+        let mut agent = BaselineAgent::new(BaselinePolicy::Wander, 1);
+        let first = agent.act([1.5, 0.3, 0.4], false);
+        assert_eq!(first, DiscreteAction::Left, "more room on the left");
+        let mut agent = BaselineAgent::new(BaselinePolicy::Wander, 1);
+        assert_eq!(agent.act([0.2, 0.3, 1.9], true), DiscreteAction::Right);
+        assert_eq!(agent.act([2.0, 2.0, 2.0], false), DiscreteAction::Right, "keeps turning");
+    }
+
+    #[test]
+    fn names_round_trip() {
+        for policy in BaselinePolicy::ALL {
+            assert_eq!(BaselinePolicy::from_name(policy.name()), Some(policy));
+        }
+        assert_eq!(BaselinePolicy::from_name("spin"), None);
+    }
+}

@@ -1,0 +1,362 @@
+//! Configuration of the robot, its sensors, fusion, reward, actions and short-term memory.
+//! Every default is the paper's value or the decision SPEC.md records for it; every struct
+//! reads from JSON with missing fields taking their default and unknown fields refused.
+
+use serde::{Deserialize, Serialize};
+
+use crate::frame::FRAME_WIDTH;
+use crate::frame_stack::MAX_STACK_FRAMES;
+
+/// A configuration value that cannot work, with the dotted path of the field.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct ConfigError {
+    /// Dotted path of the offending field, e.g. `memory.stack_frames`.
+    pub field: String,
+    /// What is wrong with it.
+    pub message: String,
+}
+
+impl ConfigError {
+    /// An error about `field`.
+    pub fn new(field: impl Into<String>, message: impl Into<String>) -> Self {
+        Self { field: field.into(), message: message.into() }
+    }
+
+    /// The same error with `prefix.` put before the field path.
+    pub fn within(mut self, prefix: &str) -> Self {
+        self.field = format!("{prefix}.{}", self.field);
+        self
+    }
+}
+
+impl core::fmt::Display for ConfigError {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        write!(f, "{}: {}", self.field, self.message)
+    }
+}
+
+impl std::error::Error for ConfigError {}
+
+fn positive(field: &str, value: f32) -> Result<(), ConfigError> {
+    if value.is_finite() && value > 0.0 {
+        Ok(())
+    } else {
+        Err(ConfigError::new(field, format!("must be a positive number, got {value}")))
+    }
+}
+
+fn non_negative(field: &str, value: f32) -> Result<(), ConfigError> {
+    if value.is_finite() && value >= 0.0 {
+        Ok(())
+    } else {
+        Err(ConfigError::new(field, format!("must be a number ≥ 0, got {value}")))
+    }
+}
+
+/// The Kobuki base (SPEC section 1).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct RobotConfig {
+    /// Radius of the round body in metres (Kobuki: 0.177).
+    pub radius_m: f32,
+    /// Distance between the two drive wheels in metres (Kobuki: 0.230).
+    pub wheel_separation_m: f32,
+    /// Height of the body with its sensors in metres: shapes whose underside is higher (a
+    /// table top) do not block it (decided: 0.45, a Turtlebot 2 with its camera).
+    pub height_m: f32,
+    /// Length of one control period in seconds (SPEC section 1, decided: 0.2 s, 5 Hz).
+    pub control_period_s: f32,
+    /// Fastest a wheel turns, in m/s (Kobuki: 0.7); faster twists are scaled down keeping
+    /// their curvature.
+    pub max_wheel_speed_mps: f32,
+}
+
+impl Default for RobotConfig {
+    fn default() -> Self {
+        Self {
+            radius_m: 0.177,
+            wheel_separation_m: 0.230,
+            height_m: 0.45,
+            control_period_s: 0.2,
+            max_wheel_speed_mps: 0.7,
+        }
+    }
+}
+
+impl RobotConfig {
+    /// Checks that every field can work.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        positive("radius_m", self.radius_m)?;
+        positive("wheel_separation_m", self.wheel_separation_m)?;
+        positive("height_m", self.height_m)?;
+        positive("control_period_s", self.control_period_s)?;
+        positive("max_wheel_speed_mps", self.max_wheel_speed_mps)
+    }
+}
+
+/// The depth camera (SPEC section 2). The image size is fixed at 80×60 by the networks.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct CameraConfig {
+    /// Height of the optical centre above the floor in metres (decided: 0.30).
+    pub height_m: f32,
+    /// How far ahead of the body's centre the optical centre sits, in metres (decided: the
+    /// front edge, 0.177, where the IR sensors sit too, so both measure from the same place).
+    pub forward_offset_m: f32,
+    /// Horizontal field of view in degrees (58).
+    pub horizontal_fov_deg: f32,
+    /// Vertical field of view in degrees (45).
+    pub vertical_fov_deg: f32,
+    /// Nearest z-depth with a reading, metres (0.5); nearer reads 0.
+    pub min_range_m: f32,
+    /// Farthest z-depth with a reading, metres (5.0); farther reads 0.
+    pub max_range_m: f32,
+}
+
+impl Default for CameraConfig {
+    fn default() -> Self {
+        Self {
+            height_m: 0.30,
+            forward_offset_m: 0.177,
+            horizontal_fov_deg: 58.0,
+            vertical_fov_deg: 45.0,
+            min_range_m: 0.5,
+            max_range_m: 5.0,
+        }
+    }
+}
+
+impl CameraConfig {
+    /// Checks that every field can work.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        positive("height_m", self.height_m)?;
+        non_negative("forward_offset_m", self.forward_offset_m)?;
+        for (field, fov) in [
+            ("horizontal_fov_deg", self.horizontal_fov_deg),
+            ("vertical_fov_deg", self.vertical_fov_deg),
+        ] {
+            if !(fov.is_finite() && fov > 0.0 && fov < 170.0) {
+                return Err(ConfigError::new(field, format!("must be in (0, 170) degrees, got {fov}")));
+            }
+        }
+        non_negative("min_range_m", self.min_range_m)?;
+        positive("max_range_m", self.max_range_m)?;
+        if self.min_range_m >= self.max_range_m {
+            return Err(ConfigError::new("max_range_m", "must be greater than min_range_m"));
+        }
+        Ok(())
+    }
+}
+
+/// The three IR range sensors (SPEC section 2).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct RangeSensorConfig {
+    /// Height of the sensors above the floor in metres (0.10).
+    pub height_m: f32,
+    /// Mounting angles in degrees, counter-clockwise from straight ahead, ordered left,
+    /// centre, right (+30, 0, −30). Each sensor sits on the body's rim at its angle.
+    pub angles_deg: [f32; 3],
+    /// Longest reading in metres (2.0); nothing nearer reads as this value.
+    pub max_range_m: f32,
+}
+
+impl Default for RangeSensorConfig {
+    fn default() -> Self {
+        Self { height_m: 0.10, angles_deg: [30.0, 0.0, -30.0], max_range_m: 2.0 }
+    }
+}
+
+impl RangeSensorConfig {
+    /// Checks that every field can work.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        positive("height_m", self.height_m)?;
+        positive("max_range_m", self.max_range_m)?;
+        for (i, angle) in self.angles_deg.iter().enumerate() {
+            if !(angle.is_finite() && angle.abs() <= 90.0) {
+                return Err(ConfigError::new(
+                    format!("angles_deg[{i}]"),
+                    format!("must be within ±90 degrees, got {angle}"),
+                ));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Sensor fusion (paper Algorithm 1, SENSOR_FUSION; SPEC section 3).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct FusionConfig {
+    /// A range reading under this many metres replaces its whole band (0.5, the camera's
+    /// near limit).
+    pub threshold_m: f32,
+    /// Widths in columns of the left, centre and right bands (27 | 26 | 27, decided); they
+    /// must add up to 80.
+    pub band_columns: [usize; 3],
+}
+
+impl Default for FusionConfig {
+    fn default() -> Self {
+        Self { threshold_m: 0.5, band_columns: [27, 26, 27] }
+    }
+}
+
+impl FusionConfig {
+    /// Checks that every field can work.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        non_negative("threshold_m", self.threshold_m)?;
+        let total: usize = self.band_columns.iter().sum();
+        if total != FRAME_WIDTH || self.band_columns.contains(&0) {
+            return Err(ConfigError::new(
+                "band_columns",
+                format!("must be three non-zero widths adding up to {FRAME_WIDTH}, got {:?}", self.band_columns),
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// The reward of paper eq. 6 (SPEC section 5).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct RewardConfig {
+    /// Range readings are divided by this many metres to scale them to [0, 1] (2.0: the paper
+    /// scales [0, 200] cm to [0, 1]).
+    pub range_scale_m: f32,
+    /// Subtracted on a step whose move collided. 0 in the paper's reward.
+    pub collision_penalty: f32,
+}
+
+impl Default for RewardConfig {
+    fn default() -> Self {
+        Self { range_scale_m: 2.0, collision_penalty: 0.0 }
+    }
+}
+
+impl RewardConfig {
+    /// Checks that every field can work.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        positive("range_scale_m", self.range_scale_m)?;
+        non_negative("collision_penalty", self.collision_penalty)
+    }
+}
+
+/// How actions become velocity commands (SPEC section 1).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct ActionConfig {
+    /// Speed of the discrete `Forward` action, m/s (0.25).
+    pub forward_speed_mps: f32,
+    /// Turn rate of the discrete `Left`/`Right` actions, rad/s, turning in place (1.0).
+    pub turn_rate_radps: f32,
+    /// Linear speed at continuous gas = 1, m/s (0.30).
+    pub max_linear_mps: f32,
+    /// Turn rate at continuous turn = ±1, rad/s (1.5).
+    pub max_angular_radps: f32,
+}
+
+impl Default for ActionConfig {
+    fn default() -> Self {
+        Self {
+            forward_speed_mps: 0.25,
+            turn_rate_radps: 1.0,
+            max_linear_mps: 0.30,
+            max_angular_radps: 1.5,
+        }
+    }
+}
+
+impl ActionConfig {
+    /// Checks that every field can work.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        positive("forward_speed_mps", self.forward_speed_mps)?;
+        positive("turn_rate_radps", self.turn_rate_radps)?;
+        positive("max_linear_mps", self.max_linear_mps)?;
+        positive("max_angular_radps", self.max_angular_radps)
+    }
+}
+
+/// Short- and long-term memory sizes (paper section 2.5; SPEC sections 4 and 6).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct MemoryConfig {
+    /// n, the fused frames stacked into one state, newest first (8, the paper's choice; 1 to
+    /// 16).
+    pub stack_frames: usize,
+    /// Transitions kept in the replay memory (50,000 for discrete actions, 20,000 for
+    /// continuous).
+    pub replay_capacity: usize,
+}
+
+impl Default for MemoryConfig {
+    fn default() -> Self {
+        Self { stack_frames: 8, replay_capacity: 50_000 }
+    }
+}
+
+impl MemoryConfig {
+    /// Checks that every field can work.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        if !(1..=MAX_STACK_FRAMES).contains(&self.stack_frames) {
+            return Err(ConfigError::new(
+                "stack_frames",
+                format!("must be from 1 to {MAX_STACK_FRAMES}, got {}", self.stack_frames),
+            ));
+        }
+        if self.replay_capacity < 2 {
+            return Err(ConfigError::new(
+                "replay_capacity",
+                format!("must be at least 2, got {}", self.replay_capacity),
+            ));
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn defaults_are_the_papers_values() {
+        assert_eq!(RobotConfig::default().radius_m, 0.177);
+        assert_eq!(RangeSensorConfig::default().angles_deg, [30.0, 0.0, -30.0]);
+        assert_eq!(FusionConfig::default().band_columns, [27, 26, 27]);
+        assert_eq!(MemoryConfig::default().stack_frames, 8);
+        assert_eq!(MemoryConfig::default().replay_capacity, 50_000);
+        for result in [
+            RobotConfig::default().validate(),
+            CameraConfig::default().validate(),
+            RangeSensorConfig::default().validate(),
+            FusionConfig::default().validate(),
+            RewardConfig::default().validate(),
+            ActionConfig::default().validate(),
+            MemoryConfig::default().validate(),
+        ] {
+            assert_eq!(result, Ok(()));
+        }
+    }
+
+    #[test]
+    fn bad_values_name_their_field() {
+        let memory = MemoryConfig { stack_frames: 17, ..MemoryConfig::default() };
+        assert_eq!(memory.validate().unwrap_err().field, "stack_frames");
+        let memory = MemoryConfig { stack_frames: 0, ..MemoryConfig::default() };
+        assert_eq!(memory.validate().unwrap_err().within("memory").field, "memory.stack_frames");
+        let fusion = FusionConfig { band_columns: [27, 27, 27], ..FusionConfig::default() };
+        assert_eq!(fusion.validate().unwrap_err().field, "band_columns");
+        let camera = CameraConfig { min_range_m: 6.0, ..CameraConfig::default() };
+        assert_eq!(camera.validate().unwrap_err().field, "max_range_m");
+        let robot = RobotConfig { radius_m: f32::NAN, ..RobotConfig::default() };
+        assert_eq!(robot.validate().unwrap_err().field, "radius_m");
+    }
+
+    #[test]
+    fn json_fills_missing_fields_and_refuses_unknown_ones() {
+        let memory: MemoryConfig = serde_json::from_str(r#"{"stack_frames": 5}"#).unwrap();
+        assert_eq!(memory, MemoryConfig { stack_frames: 5, replay_capacity: 50_000 });
+        let err = serde_json::from_str::<MemoryConfig>(r#"{"stack_frame": 5}"#).unwrap_err();
+        assert!(err.to_string().contains("stack_frame"), "{err}");
+    }
+}

@@ -1,0 +1,91 @@
+//! Sensor fusion: paper Algorithm 1, SENSOR_FUSION (SPEC section 3).
+//!
+//! The depth camera is blind nearer than 0.5 m, exactly where obstacles matter most. Each IR
+//! sensor covers one column band of the image; when it reads under the threshold, its whole
+//! band takes that reading. Nothing else is touched: no filtering, no normalisation beyond the
+//! byte encoding.
+
+use crate::config::FusionConfig;
+use crate::frame::{FRAME_HEIGHT, FRAME_WIDTH, Frame, encode_depth};
+use crate::sensors::RawSensors;
+
+/// Fuses one reading into a frame. Band `i` (left, centre, right) pairs with `ranges[i]`.
+///
+/// `config` must have passed [`FusionConfig::validate`]; the depth must hold 80×60 values.
+pub fn fuse(sensors: &RawSensors, config: &FusionConfig) -> Frame {
+    let mut frame = Frame::zeros();
+    fuse_into(sensors, config, &mut frame);
+    frame
+}
+
+/// [`fuse`] into an existing frame, for loops that reuse one buffer.
+pub fn fuse_into(sensors: &RawSensors, config: &FusionConfig, frame: &mut Frame) {
+    assert_eq!(sensors.depth.len(), FRAME_WIDTH * FRAME_HEIGHT, "depth must be 80×60");
+    let pixels = frame.as_bytes_mut();
+    for (out, &depth) in pixels.iter_mut().zip(&sensors.depth) {
+        *out = encode_depth(depth);
+    }
+    let mut band_start = 0;
+    for (band, &width) in config.band_columns.iter().enumerate() {
+        let range = sensors.ranges[band];
+        if range < config.threshold_m {
+            let value = encode_depth(range);
+            for row in pixels.chunks_exact_mut(FRAME_WIDTH) {
+                row[band_start..band_start + width].fill(value);
+            }
+        }
+        band_start += width;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::frame::FRAME_LEN;
+
+    fn gradient_depth() -> Vec<f32> {
+        (0..FRAME_LEN).map(|i| 0.6 + (i % 97) as f32 * 0.04).collect()
+    }
+
+    #[test]
+    fn far_ranges_leave_the_depth_image_as_it_is() {
+        let sensors = RawSensors { depth: gradient_depth(), ranges: [1.0, 0.5, 2.0] };
+        let frame = fuse(&sensors, &FusionConfig::default());
+        for (i, &depth) in sensors.depth.iter().enumerate() {
+            assert_eq!(frame.as_bytes()[i], encode_depth(depth), "pixel {i} must be the camera's");
+        }
+    }
+
+    #[test]
+    fn a_near_range_replaces_exactly_its_band() {
+        let config = FusionConfig::default();
+        for (band, (start, end)) in [(0, 27), (27, 53), (53, 80)].into_iter().enumerate() {
+            let mut ranges = [1.5; 3];
+            ranges[band] = 0.3;
+            let sensors = RawSensors { depth: gradient_depth(), ranges };
+            let frame = fuse(&sensors, &config);
+            for row in 0..FRAME_HEIGHT {
+                for col in 0..FRAME_WIDTH {
+                    let expected = if (start..end).contains(&col) {
+                        encode_depth(0.3)
+                    } else {
+                        encode_depth(sensors.depth[row * FRAME_WIDTH + col])
+                    };
+                    assert_eq!(frame.get(row, col), expected, "band {band}, row {row}, col {col}");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn all_three_bands_can_be_replaced_at_once() {
+        let sensors = RawSensors { depth: vec![0.0; FRAME_LEN], ranges: [0.1, 0.2, 0.45] };
+        let frame = fuse(&sensors, &FusionConfig::default());
+        assert_eq!(frame.get(59, 0), encode_depth(0.1));
+        assert_eq!(frame.get(0, 26), encode_depth(0.1));
+        assert_eq!(frame.get(30, 27), encode_depth(0.2));
+        assert_eq!(frame.get(30, 52), encode_depth(0.2));
+        assert_eq!(frame.get(10, 53), encode_depth(0.45));
+        assert_eq!(frame.get(10, 79), encode_depth(0.45));
+    }
+}

@@ -1,0 +1,54 @@
+//! The reward of paper eq. 6 (Algorithm 1, REWARD; SPEC section 5).
+
+use crate::action::Action;
+use crate::config::RewardConfig;
+
+/// `R = (s_left + s_centre + s_right) + (A_forward − A_turning)`, ranges scaled to [0, 1].
+///
+/// Discrete: `A_forward` = 1 for Forward, `A_turning` = 1 for Left or Right. Continuous:
+/// `A_forward` = gas and `A_turning` = 0 (SPEC section 5, decided). `collided` costs
+/// `collision_penalty`, which is 0 in the paper's reward.
+pub fn reward(ranges: [f32; 3], action: Action, collided: bool, config: &RewardConfig) -> f32 {
+    let external: f32 = ranges.iter().map(|r| (r / config.range_scale_m).clamp(0.0, 1.0)).sum();
+    let (forward, turning) = match action {
+        Action::Discrete(a) if a.is_turning() => (0.0, 1.0),
+        Action::Discrete(_) => (1.0, 0.0),
+        Action::Continuous(a) => (a.gas, 0.0),
+    };
+    let penalty = if collided { config.collision_penalty } else { 0.0 };
+    external + forward - turning - penalty
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::action::{ContinuousAction, DiscreteAction};
+
+    const RANGES: [f32; 3] = [0.5, 1.0, 2.0]; // scaled: 0.25 + 0.5 + 1.0 = 1.75
+
+    #[test]
+    fn discrete_rewards_match_hand_computed_values() {
+        let config = RewardConfig::default();
+        let r = |a| reward(RANGES, Action::Discrete(a), false, &config);
+        assert!((r(DiscreteAction::Forward) - 2.75).abs() < 1e-6);
+        assert!((r(DiscreteAction::Left) - 0.75).abs() < 1e-6);
+        assert!((r(DiscreteAction::Right) - 0.75).abs() < 1e-6);
+    }
+
+    #[test]
+    fn continuous_reward_counts_gas_as_forward() {
+        let config = RewardConfig::default();
+        let action = Action::Continuous(ContinuousAction::new(0.9, 0.4));
+        assert!((reward(RANGES, action, false, &config) - 2.15).abs() < 1e-6);
+    }
+
+    #[test]
+    fn ranges_beyond_the_scale_count_as_one_and_penalty_is_optional() {
+        let paper = RewardConfig::default();
+        let far = reward([5.0, 5.0, 5.0], Action::Discrete(DiscreteAction::Left), true, &paper);
+        assert!((far - 2.0).abs() < 1e-6, "3 × 1.0 − 1, and no penalty in the paper's reward");
+        let penalised = RewardConfig { collision_penalty: 0.5, ..paper };
+        let hit = reward([0.0; 3], Action::Discrete(DiscreteAction::Forward), true, &penalised);
+        assert!((hit - 0.5).abs() < 1e-6);
+    }
+}
