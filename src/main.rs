@@ -1,1 +1,30 @@
-fn main() {}
+//! `mdrl`: the one command line of the project. Each verb lives in `commands/`.
+
+mod cli;
+mod commands;
+mod world_arg;
+
+use std::process::ExitCode;
+
+use clap::Parser;
+
+use crate::cli::{Cli, Command};
+
+fn main() -> ExitCode {
+    let cli = match Cli::try_parse() {
+        Ok(cli) => cli,
+        Err(error) => return cli::report_usage_error(error),
+    };
+    let result = match cli.command {
+        Command::Worlds(args) => commands::worlds::run(args),
+        Command::Sense(args) => commands::sense::run(args),
+        Command::Sim(args) => commands::sim::run(args),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(message) => {
+            eprintln!("error: {message}");
+            ExitCode::from(2)
+        }
+    }
+}

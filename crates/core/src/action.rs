@@ -60,12 +60,18 @@ impl ContinuousAction {
     /// An action with each component clipped to its range (NaN becomes 0).
     pub fn new(turn: f32, gas: f32) -> Self {
         let clip = |v: f32, lo: f32, hi: f32| if v.is_nan() { 0.0 } else { v.clamp(lo, hi) };
-        Self { turn: clip(turn, -1.0, 1.0), gas: clip(gas, 0.0, 1.0) }
+        Self {
+            turn: clip(turn, -1.0, 1.0),
+            gas: clip(gas, 0.0, 1.0),
+        }
     }
 
     /// linear = gas · `max_linear_mps`, angular = turn · `max_angular_radps`.
     pub fn to_twist(self, config: &ActionConfig) -> Twist {
-        Twist::new(self.gas * config.max_linear_mps, self.turn * config.max_angular_radps)
+        Twist::new(
+            self.gas * config.max_linear_mps,
+            self.turn * config.max_angular_radps,
+        )
     }
 
     /// Whether the step mostly turns rather than drives: the turn command outweighs the gas.
@@ -110,9 +116,15 @@ mod tests {
     #[test]
     fn discrete_actions_map_to_spec_twists() {
         let config = ActionConfig::default();
-        assert_eq!(DiscreteAction::Forward.to_twist(&config), Twist::new(0.25, 0.0));
+        assert_eq!(
+            DiscreteAction::Forward.to_twist(&config),
+            Twist::new(0.25, 0.0)
+        );
         assert_eq!(DiscreteAction::Left.to_twist(&config), Twist::new(0.0, 1.0));
-        assert_eq!(DiscreteAction::Right.to_twist(&config), Twist::new(0.0, -1.0));
+        assert_eq!(
+            DiscreteAction::Right.to_twist(&config),
+            Twist::new(0.0, -1.0)
+        );
         for action in DiscreteAction::ALL {
             assert_eq!(DiscreteAction::from_index(action.index()), Some(action));
         }
@@ -123,9 +135,21 @@ mod tests {
     fn continuous_actions_are_clipped_then_scaled() {
         let config = ActionConfig::default();
         let action = ContinuousAction::new(-2.0, 0.5);
-        assert_eq!(action, ContinuousAction { turn: -1.0, gas: 0.5 });
+        assert_eq!(
+            action,
+            ContinuousAction {
+                turn: -1.0,
+                gas: 0.5
+            }
+        );
         let twist = action.to_twist(&config);
         assert!((twist.linear - 0.15).abs() < 1e-6 && (twist.angular + 1.5).abs() < 1e-6);
-        assert_eq!(ContinuousAction::new(f32::NAN, -1.0), ContinuousAction { turn: 0.0, gas: 0.0 });
+        assert_eq!(
+            ContinuousAction::new(f32::NAN, -1.0),
+            ContinuousAction {
+                turn: 0.0,
+                gas: 0.0
+            }
+        );
     }
 }

@@ -53,7 +53,11 @@ const WANDER_NEAR_M: f32 = 0.45;
 impl BaselineAgent {
     /// A `policy` drawing its random choices from `seed`.
     pub fn new(policy: BaselinePolicy, seed: u64) -> Self {
-        Self { policy, rng: Rng::new(seed), turn: None }
+        Self {
+            policy,
+            rng: Rng::new(seed),
+            turn: None,
+        }
     }
 
     /// The next action given the latest ranges (left, centre, right) and whether the last move
@@ -71,7 +75,9 @@ impl BaselineAgent {
             self.turn = (left > 1).then_some((action, left - 1));
             return action;
         }
-        let nearest = ranges[RANGE_LEFT].min(ranges[RANGE_CENTRE]).min(ranges[RANGE_RIGHT]);
+        let nearest = ranges[RANGE_LEFT]
+            .min(ranges[RANGE_CENTRE])
+            .min(ranges[RANGE_RIGHT]);
         let exploring_turn = self.rng.below(40) == 0;
         if collided || nearest < WANDER_NEAR_M || exploring_turn {
             let action = if ranges[RANGE_LEFT] >= ranges[RANGE_RIGHT] {
@@ -100,7 +106,11 @@ mod tests {
         assert_eq!(first, DiscreteAction::Left, "more room on the left");
         let mut agent = BaselineAgent::new(BaselinePolicy::Wander, 1);
         assert_eq!(agent.act([0.2, 0.3, 1.9], true), DiscreteAction::Right);
-        assert_eq!(agent.act([2.0, 2.0, 2.0], false), DiscreteAction::Right, "keeps turning");
+        assert_eq!(
+            agent.act([2.0, 2.0, 2.0], false),
+            DiscreteAction::Right,
+            "keeps turning"
+        );
     }
 
     #[test]

@@ -51,7 +51,10 @@ pub struct BodyError {
 impl BodyError {
     /// An error of `kind` with a message for a person.
     pub fn new(kind: BodyErrorKind, message: impl Into<String>) -> Self {
-        Self { kind, message: message.into() }
+        Self {
+            kind,
+            message: message.into(),
+        }
     }
 }
 

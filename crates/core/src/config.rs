@@ -19,7 +19,10 @@ pub struct ConfigError {
 impl ConfigError {
     /// An error about `field`.
     pub fn new(field: impl Into<String>, message: impl Into<String>) -> Self {
-        Self { field: field.into(), message: message.into() }
+        Self {
+            field: field.into(),
+            message: message.into(),
+        }
     }
 
     /// The same error with `prefix.` put before the field path.
@@ -41,7 +44,10 @@ fn positive(field: &str, value: f32) -> Result<(), ConfigError> {
     if value.is_finite() && value > 0.0 {
         Ok(())
     } else {
-        Err(ConfigError::new(field, format!("must be a positive number, got {value}")))
+        Err(ConfigError::new(
+            field,
+            format!("must be a positive number, got {value}"),
+        ))
     }
 }
 
@@ -49,7 +55,10 @@ fn non_negative(field: &str, value: f32) -> Result<(), ConfigError> {
     if value.is_finite() && value >= 0.0 {
         Ok(())
     } else {
-        Err(ConfigError::new(field, format!("must be a number ≥ 0, got {value}")))
+        Err(ConfigError::new(
+            field,
+            format!("must be a number ≥ 0, got {value}"),
+        ))
     }
 }
 
@@ -136,13 +145,19 @@ impl CameraConfig {
             ("vertical_fov_deg", self.vertical_fov_deg),
         ] {
             if !(fov.is_finite() && fov > 0.0 && fov < 170.0) {
-                return Err(ConfigError::new(field, format!("must be in (0, 170) degrees, got {fov}")));
+                return Err(ConfigError::new(
+                    field,
+                    format!("must be in (0, 170) degrees, got {fov}"),
+                ));
             }
         }
         non_negative("min_range_m", self.min_range_m)?;
         positive("max_range_m", self.max_range_m)?;
         if self.min_range_m >= self.max_range_m {
-            return Err(ConfigError::new("max_range_m", "must be greater than min_range_m"));
+            return Err(ConfigError::new(
+                "max_range_m",
+                "must be greater than min_range_m",
+            ));
         }
         Ok(())
     }
@@ -163,7 +178,11 @@ pub struct RangeSensorConfig {
 
 impl Default for RangeSensorConfig {
     fn default() -> Self {
-        Self { height_m: 0.10, angles_deg: [30.0, 0.0, -30.0], max_range_m: 2.0 }
+        Self {
+            height_m: 0.10,
+            angles_deg: [30.0, 0.0, -30.0],
+            max_range_m: 2.0,
+        }
     }
 }
 
@@ -198,7 +217,10 @@ pub struct FusionConfig {
 
 impl Default for FusionConfig {
     fn default() -> Self {
-        Self { threshold_m: 0.5, band_columns: [27, 26, 27] }
+        Self {
+            threshold_m: 0.5,
+            band_columns: [27, 26, 27],
+        }
     }
 }
 
@@ -210,7 +232,10 @@ impl FusionConfig {
         if total != FRAME_WIDTH || self.band_columns.contains(&0) {
             return Err(ConfigError::new(
                 "band_columns",
-                format!("must be three non-zero widths adding up to {FRAME_WIDTH}, got {:?}", self.band_columns),
+                format!(
+                    "must be three non-zero widths adding up to {FRAME_WIDTH}, got {:?}",
+                    self.band_columns
+                ),
             ));
         }
         Ok(())
@@ -230,7 +255,10 @@ pub struct RewardConfig {
 
 impl Default for RewardConfig {
     fn default() -> Self {
-        Self { range_scale_m: 2.0, collision_penalty: 0.0 }
+        Self {
+            range_scale_m: 2.0,
+            collision_penalty: 0.0,
+        }
     }
 }
 
@@ -291,7 +319,10 @@ pub struct MemoryConfig {
 
 impl Default for MemoryConfig {
     fn default() -> Self {
-        Self { stack_frames: 8, replay_capacity: 50_000 }
+        Self {
+            stack_frames: 8,
+            replay_capacity: 50_000,
+        }
     }
 }
 
@@ -301,7 +332,10 @@ impl MemoryConfig {
         if !(1..=MAX_STACK_FRAMES).contains(&self.stack_frames) {
             return Err(ConfigError::new(
                 "stack_frames",
-                format!("must be from 1 to {MAX_STACK_FRAMES}, got {}", self.stack_frames),
+                format!(
+                    "must be from 1 to {MAX_STACK_FRAMES}, got {}",
+                    self.stack_frames
+                ),
             ));
         }
         if self.replay_capacity < 2 {
@@ -340,22 +374,46 @@ mod tests {
 
     #[test]
     fn bad_values_name_their_field() {
-        let memory = MemoryConfig { stack_frames: 17, ..MemoryConfig::default() };
+        let memory = MemoryConfig {
+            stack_frames: 17,
+            ..MemoryConfig::default()
+        };
         assert_eq!(memory.validate().unwrap_err().field, "stack_frames");
-        let memory = MemoryConfig { stack_frames: 0, ..MemoryConfig::default() };
-        assert_eq!(memory.validate().unwrap_err().within("memory").field, "memory.stack_frames");
-        let fusion = FusionConfig { band_columns: [27, 27, 27], ..FusionConfig::default() };
+        let memory = MemoryConfig {
+            stack_frames: 0,
+            ..MemoryConfig::default()
+        };
+        assert_eq!(
+            memory.validate().unwrap_err().within("memory").field,
+            "memory.stack_frames"
+        );
+        let fusion = FusionConfig {
+            band_columns: [27, 27, 27],
+            ..FusionConfig::default()
+        };
         assert_eq!(fusion.validate().unwrap_err().field, "band_columns");
-        let camera = CameraConfig { min_range_m: 6.0, ..CameraConfig::default() };
+        let camera = CameraConfig {
+            min_range_m: 6.0,
+            ..CameraConfig::default()
+        };
         assert_eq!(camera.validate().unwrap_err().field, "max_range_m");
-        let robot = RobotConfig { radius_m: f32::NAN, ..RobotConfig::default() };
+        let robot = RobotConfig {
+            radius_m: f32::NAN,
+            ..RobotConfig::default()
+        };
         assert_eq!(robot.validate().unwrap_err().field, "radius_m");
     }
 
     #[test]
     fn json_fills_missing_fields_and_refuses_unknown_ones() {
         let memory: MemoryConfig = serde_json::from_str(r#"{"stack_frames": 5}"#).unwrap();
-        assert_eq!(memory, MemoryConfig { stack_frames: 5, replay_capacity: 50_000 });
+        assert_eq!(
+            memory,
+            MemoryConfig {
+                stack_frames: 5,
+                replay_capacity: 50_000
+            }
+        );
         let err = serde_json::from_str::<MemoryConfig>(r#"{"stack_frame": 5}"#).unwrap_err();
         assert!(err.to_string().contains("stack_frame"), "{err}");
     }

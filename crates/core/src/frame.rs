@@ -64,7 +64,10 @@ impl Frame {
 impl core::fmt::Debug for Frame {
     fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
         let nonzero = self.0.iter().filter(|&&p| p != 0).count();
-        write!(f, "Frame {{ {FRAME_WIDTH}x{FRAME_HEIGHT}, {nonzero} pixels with a reading }}")
+        write!(
+            f,
+            "Frame {{ {FRAME_WIDTH}x{FRAME_HEIGHT}, {nonzero} pixels with a reading }}"
+        )
     }
 }
 
@@ -90,6 +93,9 @@ mod tests {
         let frame = Frame::from_bytes(&bytes).expect("exact length");
         assert_eq!(&frame.as_bytes()[..], &bytes[..]);
         assert_eq!(frame.get(1, 0), bytes[FRAME_WIDTH]);
-        assert!(Frame::from_bytes(&bytes[1..]).is_none(), "a short buffer is refused");
+        assert!(
+            Frame::from_bytes(&bytes[1..]).is_none(),
+            "a short buffer is refused"
+        );
     }
 }

@@ -25,7 +25,10 @@ impl FrameStack {
                 format!("must be from 1 to {MAX_STACK_FRAMES}, got {n}"),
             ));
         }
-        Ok(Self { frames: vec![Frame::zeros(); n], newest: None })
+        Ok(Self {
+            frames: vec![Frame::zeros(); n],
+            newest: None,
+        })
     }
 
     /// n, the number of frames in a state.
@@ -58,7 +61,11 @@ impl FrameStack {
 
     /// The frame `age` steps old: 0 is the newest. Panics if `age >= len()`.
     pub fn get(&self, age: usize) -> &Frame {
-        assert!(age < self.frames.len(), "age {age} beyond a stack of {}", self.frames.len());
+        assert!(
+            age < self.frames.len(),
+            "age {age} beyond a stack of {}",
+            self.frames.len()
+        );
         let newest = self.newest.unwrap_or(0);
         let n = self.frames.len();
         &self.frames[(newest + n - age) % n]
@@ -72,7 +79,11 @@ impl FrameStack {
     /// Writes the state as the network sees it: `[n, 60, 80]` floats `byte / 255`, newest
     /// first. `out` must hold exactly n × 4,800 values.
     pub fn write_normalized(&self, out: &mut [f32]) {
-        assert_eq!(out.len(), self.len() * FRAME_LEN, "state buffer must be n × 4800");
+        assert_eq!(
+            out.len(),
+            self.len() * FRAME_LEN,
+            "state buffer must be n × 4800"
+        );
         for (frame, chunk) in self.newest_first().zip(out.chunks_exact_mut(FRAME_LEN)) {
             for (value, &byte) in chunk.iter_mut().zip(frame.as_bytes().iter()) {
                 *value = f32::from(byte) * (1.0 / 255.0);
@@ -95,7 +106,10 @@ mod tests {
         assert!(stack.is_empty());
         stack.push(&frame_of(7));
         assert!(!stack.is_empty());
-        assert!(stack.newest_first().all(|f| f.get(0, 0) == 7), "every slot holds the first frame");
+        assert!(
+            stack.newest_first().all(|f| f.get(0, 0) == 7),
+            "every slot holds the first frame"
+        );
     }
 
     #[test]
@@ -127,7 +141,10 @@ mod tests {
         stack.push(&frame_of(255));
         let mut state = vec![-1.0; 2 * FRAME_LEN];
         stack.write_normalized(&mut state);
-        assert!(state[..FRAME_LEN].iter().all(|&v| v == 1.0), "newest (255) first");
+        assert!(
+            state[..FRAME_LEN].iter().all(|&v| v == 1.0),
+            "newest (255) first"
+        );
         assert!(state[FRAME_LEN..].iter().all(|&v| v == 0.0));
     }
 }

@@ -20,7 +20,11 @@ pub fn fuse(sensors: &RawSensors, config: &FusionConfig) -> Frame {
 
 /// [`fuse`] into an existing frame, for loops that reuse one buffer.
 pub fn fuse_into(sensors: &RawSensors, config: &FusionConfig, frame: &mut Frame) {
-    assert_eq!(sensors.depth.len(), FRAME_WIDTH * FRAME_HEIGHT, "depth must be 80×60");
+    assert_eq!(
+        sensors.depth.len(),
+        FRAME_WIDTH * FRAME_HEIGHT,
+        "depth must be 80×60"
+    );
     let pixels = frame.as_bytes_mut();
     for (out, &depth) in pixels.iter_mut().zip(&sensors.depth) {
         *out = encode_depth(depth);
@@ -44,15 +48,24 @@ mod tests {
     use crate::frame::FRAME_LEN;
 
     fn gradient_depth() -> Vec<f32> {
-        (0..FRAME_LEN).map(|i| 0.6 + (i % 97) as f32 * 0.04).collect()
+        (0..FRAME_LEN)
+            .map(|i| 0.6 + (i % 97) as f32 * 0.04)
+            .collect()
     }
 
     #[test]
     fn far_ranges_leave_the_depth_image_as_it_is() {
-        let sensors = RawSensors { depth: gradient_depth(), ranges: [1.0, 0.5, 2.0] };
+        let sensors = RawSensors {
+            depth: gradient_depth(),
+            ranges: [1.0, 0.5, 2.0],
+        };
         let frame = fuse(&sensors, &FusionConfig::default());
         for (i, &depth) in sensors.depth.iter().enumerate() {
-            assert_eq!(frame.as_bytes()[i], encode_depth(depth), "pixel {i} must be the camera's");
+            assert_eq!(
+                frame.as_bytes()[i],
+                encode_depth(depth),
+                "pixel {i} must be the camera's"
+            );
         }
     }
 
@@ -62,7 +75,10 @@ mod tests {
         for (band, (start, end)) in [(0, 27), (27, 53), (53, 80)].into_iter().enumerate() {
             let mut ranges = [1.5; 3];
             ranges[band] = 0.3;
-            let sensors = RawSensors { depth: gradient_depth(), ranges };
+            let sensors = RawSensors {
+                depth: gradient_depth(),
+                ranges,
+            };
             let frame = fuse(&sensors, &config);
             for row in 0..FRAME_HEIGHT {
                 for col in 0..FRAME_WIDTH {
@@ -71,7 +87,11 @@ mod tests {
                     } else {
                         encode_depth(sensors.depth[row * FRAME_WIDTH + col])
                     };
-                    assert_eq!(frame.get(row, col), expected, "band {band}, row {row}, col {col}");
+                    assert_eq!(
+                        frame.get(row, col),
+                        expected,
+                        "band {band}, row {row}, col {col}"
+                    );
                 }
             }
         }
@@ -79,7 +99,10 @@ mod tests {
 
     #[test]
     fn all_three_bands_can_be_replaced_at_once() {
-        let sensors = RawSensors { depth: vec![0.0; FRAME_LEN], ranges: [0.1, 0.2, 0.45] };
+        let sensors = RawSensors {
+            depth: vec![0.0; FRAME_LEN],
+            ranges: [0.1, 0.2, 0.45],
+        };
         let frame = fuse(&sensors, &FusionConfig::default());
         assert_eq!(frame.get(59, 0), encode_depth(0.1));
         assert_eq!(frame.get(0, 26), encode_depth(0.1));

@@ -36,7 +36,11 @@ pub struct Pose {
 impl Pose {
     /// A pose at (`x`, `y`) facing `yaw` (normalised to (−π, π]).
     pub fn new(x: f32, y: f32, yaw: f32) -> Self {
-        Self { x, y, yaw: normalize_angle(yaw) }
+        Self {
+            x,
+            y,
+            yaw: normalize_angle(yaw),
+        }
     }
 
     /// Whether every field is a finite number.
@@ -53,7 +57,11 @@ pub fn normalize_angle(angle: f32) -> f32 {
         return angle;
     }
     let wrapped = angle - TAU * libm::floorf((angle + PI) / TAU);
-    if wrapped <= -PI { wrapped + TAU } else { wrapped }
+    if wrapped <= -PI {
+        wrapped + TAU
+    } else {
+        wrapped
+    }
 }
 
 #[cfg(test)]
@@ -65,7 +73,10 @@ mod tests {
     fn angles_wrap_into_half_open_interval() {
         assert_eq!(normalize_angle(0.5), 0.5);
         assert!((normalize_angle(3.0 * PI) - PI).abs() < 1e-5);
-        assert!((normalize_angle(-3.0 * PI).abs() - PI).abs() < 1e-5, "−3π wraps to ±π");
+        assert!(
+            (normalize_angle(-3.0 * PI).abs() - PI).abs() < 1e-5,
+            "−3π wraps to ±π"
+        );
         assert_eq!(normalize_angle(-PI), PI, "exactly −π becomes +π");
         assert!((normalize_angle(2.0 * PI + 0.25) - 0.25).abs() < 1e-5);
         assert!((normalize_angle(-PI / 2.0 - 2.0 * PI) + PI / 2.0).abs() < 1e-5);

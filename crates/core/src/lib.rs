@@ -30,7 +30,7 @@ pub use config::{
     RewardConfig, RobotConfig,
 };
 pub use digest::Digest;
-pub use frame::{FRAME_HEIGHT, FRAME_LEN, FRAME_WIDTH, Frame, ENCODING_MAX_DEPTH_M, encode_depth};
+pub use frame::{ENCODING_MAX_DEPTH_M, FRAME_HEIGHT, FRAME_LEN, FRAME_WIDTH, Frame, encode_depth};
 pub use frame_stack::{FrameStack, MAX_STACK_FRAMES};
 pub use fusion::fuse;
 pub use kinematics::{Pose, Twist, normalize_angle};

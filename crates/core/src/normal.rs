@@ -19,7 +19,11 @@ fn inverse_cdf(p: f64) -> f64 {
     let (mut lo, mut hi) = (-10.0_f64, 10.0_f64);
     for _ in 0..64 {
         let mid = 0.5 * (lo + hi);
-        if standard_normal_cdf(mid) < p { lo = mid } else { hi = mid }
+        if standard_normal_cdf(mid) < p {
+            lo = mid
+        } else {
+            hi = mid
+        }
     }
     0.5 * (lo + hi)
 }
@@ -70,7 +74,10 @@ mod tests {
         assert!(mean.abs() < 0.01, "mean {mean}");
         assert!((var - 1.0).abs() < 0.02, "variance {var}");
         let within_one = samples.iter().filter(|x| x.abs() < 1.0).count() as f64 / n as f64;
-        assert!((within_one - 0.6827).abs() < 0.01, "P(|x| < 1) = {within_one}");
+        assert!(
+            (within_one - 0.6827).abs() < 0.01,
+            "P(|x| < 1) = {within_one}"
+        );
     }
 
     #[test]
@@ -78,6 +85,10 @@ mod tests {
         let t = table();
         assert!(t.windows(2).all(|w| w[0] < w[1]));
         assert_eq!(t[TABLE_SIZE / 2], 0.0);
-        assert!((t[TABLE_SIZE] - 3.8).abs() < 0.2, "end knot {}", t[TABLE_SIZE]);
+        assert!(
+            (t[TABLE_SIZE] - 3.8).abs() < 0.2,
+            "end knot {}",
+            t[TABLE_SIZE]
+        );
     }
 }

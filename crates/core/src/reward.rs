@@ -9,13 +9,20 @@ use crate::config::RewardConfig;
 /// `A_forward` = gas and `A_turning` = 0 (SPEC section 5, decided). `collided` costs
 /// `collision_penalty`, which is 0 in the paper's reward.
 pub fn reward(ranges: [f32; 3], action: Action, collided: bool, config: &RewardConfig) -> f32 {
-    let external: f32 = ranges.iter().map(|r| (r / config.range_scale_m).clamp(0.0, 1.0)).sum();
+    let external: f32 = ranges
+        .iter()
+        .map(|r| (r / config.range_scale_m).clamp(0.0, 1.0))
+        .sum();
     let (forward, turning) = match action {
         Action::Discrete(a) if a.is_turning() => (0.0, 1.0),
         Action::Discrete(_) => (1.0, 0.0),
         Action::Continuous(a) => (a.gas, 0.0),
     };
-    let penalty = if collided { config.collision_penalty } else { 0.0 };
+    let penalty = if collided {
+        config.collision_penalty
+    } else {
+        0.0
+    };
     external + forward - turning - penalty
 }
 
@@ -45,10 +52,26 @@ mod tests {
     #[test]
     fn ranges_beyond_the_scale_count_as_one_and_penalty_is_optional() {
         let paper = RewardConfig::default();
-        let far = reward([5.0, 5.0, 5.0], Action::Discrete(DiscreteAction::Left), true, &paper);
-        assert!((far - 2.0).abs() < 1e-6, "3 × 1.0 − 1, and no penalty in the paper's reward");
-        let penalised = RewardConfig { collision_penalty: 0.5, ..paper };
-        let hit = reward([0.0; 3], Action::Discrete(DiscreteAction::Forward), true, &penalised);
+        let far = reward(
+            [5.0, 5.0, 5.0],
+            Action::Discrete(DiscreteAction::Left),
+            true,
+            &paper,
+        );
+        assert!(
+            (far - 2.0).abs() < 1e-6,
+            "3 × 1.0 − 1, and no penalty in the paper's reward"
+        );
+        let penalised = RewardConfig {
+            collision_penalty: 0.5,
+            ..paper
+        };
+        let hit = reward(
+            [0.0; 3],
+            Action::Discrete(DiscreteAction::Forward),
+            true,
+            &penalised,
+        );
         assert!((hit - 0.5).abs() < 1e-6);
     }
 }

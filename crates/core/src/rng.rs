@@ -26,7 +26,12 @@ impl Rng {
     /// A generator for `seed`.
     pub fn new(seed: u64) -> Self {
         let mut x = seed;
-        let state = [splitmix64(&mut x), splitmix64(&mut x), splitmix64(&mut x), splitmix64(&mut x)];
+        let state = [
+            splitmix64(&mut x),
+            splitmix64(&mut x),
+            splitmix64(&mut x),
+            splitmix64(&mut x),
+        ];
         Self { state }
     }
 
@@ -78,10 +83,16 @@ mod tests {
 
     #[test]
     fn same_seed_same_sequence_and_streams_differ() {
-        let a: Vec<u64> = (0..8).scan(Rng::new(42), |r, _| Some(r.next_u64())).collect();
-        let b: Vec<u64> = (0..8).scan(Rng::new(42), |r, _| Some(r.next_u64())).collect();
+        let a: Vec<u64> = (0..8)
+            .scan(Rng::new(42), |r, _| Some(r.next_u64()))
+            .collect();
+        let b: Vec<u64> = (0..8)
+            .scan(Rng::new(42), |r, _| Some(r.next_u64()))
+            .collect();
         assert_eq!(a, b);
-        let c: Vec<u64> = (0..8).scan(Rng::for_stream(42, 1), |r, _| Some(r.next_u64())).collect();
+        let c: Vec<u64> = (0..8)
+            .scan(Rng::for_stream(42, 1), |r, _| Some(r.next_u64()))
+            .collect();
         assert_ne!(a, c);
     }
 
@@ -93,7 +104,10 @@ mod tests {
         let first = [rng.next_u64(), rng.next_u64()];
         let mut again = Rng::new(0);
         assert_eq!(first, [again.next_u64(), again.next_u64()]);
-        assert_eq!(first[0], 0x53175d61490b23df, "xoshiro256++ over SplitMix64(0)");
+        assert_eq!(
+            first[0], 0x53175d61490b23df,
+            "xoshiro256++ over SplitMix64(0)"
+        );
     }
 
     #[test]
@@ -105,6 +119,9 @@ mod tests {
             assert!((0.0..1.0).contains(&x));
             counts[rng.below(3) as usize] += 1;
         }
-        assert!(counts.iter().all(|&c| (9_000..11_000).contains(&c)), "{counts:?}");
+        assert!(
+            counts.iter().all(|&c| (9_000..11_000).contains(&c)),
+            "{counts:?}"
+        );
     }
 }

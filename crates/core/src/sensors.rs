@@ -25,6 +25,9 @@ pub struct RawSensors {
 impl RawSensors {
     /// Readings with no depth anywhere and the given ranges.
     pub fn blank(ranges: [f32; 3]) -> Self {
-        Self { depth: vec![0.0; FRAME_LEN], ranges }
+        Self {
+            depth: vec![0.0; FRAME_LEN],
+            ranges,
+        }
     }
 }

@@ -1,0 +1,176 @@
+//! Differential drive with collisions: the body stops at contact, counts one collision per
+//! blocked step, and never enters an obstacle.
+
+use mdrl_core::{ActionConfig, Body, DiscreteAction, Pose, Twist};
+use mdrl_sim::{NoiseConfig, SimBody, SimConfig, parse_world};
+
+const RADIUS: f32 = 0.177;
+
+fn world(shapes: &str, start: Pose) -> mdrl_sim::World {
+    let json = format!(
+        r#"{{"name": "test", "floor": {{"min": [-4, -4], "max": [4, 4]}},
+            "start": {{"x": {}, "y": {}, "yaw": {}}}, "shapes": [{shapes}]}}"#,
+        start.x, start.y, start.yaw
+    );
+    parse_world(&json, "test.json").expect("valid test world")
+}
+
+const WALL_AT_ONE: &str =
+    r#"{"type": "wall", "from": [1.05, -3], "to": [1.05, 3], "thickness": 0.1, "height": 1.0}"#;
+
+#[test]
+fn driving_forward_into_a_wall_stops_at_contact_with_one_collision_per_blocked_step() {
+    let config = SimConfig {
+        noise: NoiseConfig::off(),
+        ..SimConfig::default()
+    };
+    let mut body = SimBody::new(world(WALL_AT_ONE, Pose::new(0.0, 0.0, 0.0)), config, 0).unwrap();
+    let forward = DiscreteAction::Forward.to_twist(&ActionConfig::default());
+    let contact_x = 1.0 - RADIUS;
+    let mut blocked_steps = 0;
+    let mut first_block = None;
+    for step in 0..40 {
+        let before = body.pose().x;
+        let outcome = body.drive(forward).unwrap();
+        let x = body.pose().x;
+        assert!(
+            x <= contact_x,
+            "step {step}: centre at {x} is past contact at {contact_x}"
+        );
+        if outcome.collided {
+            blocked_steps += 1;
+            first_block.get_or_insert(step);
+            assert!(
+                contact_x - x < 1e-3,
+                "a blocked move stops at contact, {x} vs {contact_x}"
+            );
+        } else {
+            assert!(
+                (x - before - 0.05).abs() < 1e-5,
+                "a free step moves 0.25 m/s × 0.2 s"
+            );
+        }
+    }
+    // 0.823 m at 0.05 m a step: 16 free steps, then every step is blocked.
+    assert_eq!(first_block, Some(16));
+    assert_eq!(blocked_steps, 40 - 16);
+    assert_eq!(body.stats().collisions, blocked_steps);
+    assert_eq!(body.stats().steps, 40);
+
+    // Turning in place against the wall is free, and turning away lets it drive off.
+    assert!(!body.drive(Twist::new(0.0, 1.0)).unwrap().collided);
+    for _ in 0..14 {
+        body.drive(Twist::new(0.0, 1.0)).unwrap();
+    }
+    assert!(
+        !body.drive(forward).unwrap().collided,
+        "facing away, forward is free again"
+    );
+}
+
+#[test]
+fn no_speed_or_substep_count_lets_the_body_into_an_obstacle() {
+    let shapes = [
+        WALL_AT_ONE,
+        r#"{"type": "cylinder", "centre": [-1.2, 0.3], "radius": 0.3, "height": 1.0}"#,
+        r#"{"type": "box", "centre": [0, -1.5], "size": [1.0, 0.4], "yaw": 0.7, "height": 0.5}"#,
+        r#"{"type": "table", "centre": [-1, 2], "size": [1.0, 0.8], "height": 0.75}"#,
+    ]
+    .join(",");
+    let world = world(&shapes, Pose::new(0.0, 0.5, 0.3));
+    for substeps in [1, 3, 10, 100] {
+        for speed in [0.1, 1.0, 10.0, 100.0] {
+            let mut config = SimConfig {
+                noise: NoiseConfig::off(),
+                substeps,
+                ..SimConfig::default()
+            };
+            config.robot.max_wheel_speed_mps = 1000.0;
+            let mut body = SimBody::new(world.clone(), config, 0).unwrap();
+            let mut rng = mdrl_core::Rng::new(substeps as u64 * 1000 + speed as u64);
+            for step in 0..300 {
+                let twist = Twist::new(speed * rng.next_f32(), 4.0 * (rng.next_f32() - 0.5));
+                body.drive(twist).unwrap();
+                let p = body.pose();
+                let inside = body
+                    .scene()
+                    .disc_overlap(glam::Vec2::new(p.x, p.y), RADIUS, 0.45);
+                assert_eq!(
+                    inside, None,
+                    "substeps {substeps}, speed {speed}, step {step}: body inside shapes at {p:?}"
+                );
+                assert!(
+                    p.x.abs() <= 4.0 - RADIUS + 1e-4 && p.y.abs() <= 4.0 - RADIUS + 1e-4,
+                    "left the floor: {p:?}"
+                );
+            }
+            if speed >= 1.0 {
+                assert!(
+                    body.stats().collisions > 0,
+                    "at {speed} m/s something must be hit"
+                );
+            }
+        }
+    }
+}
+
+#[test]
+fn the_body_passes_under_a_table_top_but_not_through_its_legs() {
+    let table = r#"{"type": "table", "centre": [1.5, 0], "size": [1.4, 1.4], "height": 0.75}"#;
+    let config = SimConfig {
+        noise: NoiseConfig::off(),
+        ..SimConfig::default()
+    };
+    let mut body = SimBody::new(world(table, Pose::new(0.0, 0.0, 0.0)), config.clone(), 0).unwrap();
+    for _ in 0..40 {
+        assert!(
+            !body.drive(Twist::new(0.25, 0.0)).unwrap().collided,
+            "between the legs, under the top"
+        );
+    }
+    assert!(body.pose().x > 1.9);
+    // Aimed at a leg (at (2.125, 0.625)), it stops.
+    let leg = glam::Vec2::new(1.5 + 0.7 - 0.075, 0.7 - 0.075);
+    let mut body = SimBody::new(
+        world(table, Pose::new(0.0, 0.0, leg.y.atan2(leg.x))),
+        config,
+        0,
+    )
+    .unwrap();
+    let mut hit = false;
+    for _ in 0..60 {
+        hit |= body.drive(Twist::new(0.25, 0.0)).unwrap().collided;
+    }
+    assert!(hit, "the leg blocks the body");
+    let p = body.pose();
+    assert!((glam::Vec2::new(p.x, p.y).distance(leg) - 0.025 - RADIUS).abs() < 1e-3);
+}
+
+#[test]
+fn turning_in_place_keeps_position_and_integrates_heading() {
+    let config = SimConfig {
+        noise: NoiseConfig::off(),
+        ..SimConfig::default()
+    };
+    let mut body = SimBody::new(world("", Pose::new(0.0, 0.0, 0.0)), config, 0).unwrap();
+    for _ in 0..5 {
+        body.drive(Twist::new(0.0, 1.0)).unwrap();
+    }
+    let p = body.pose();
+    assert_eq!((p.x, p.y), (0.0, 0.0));
+    assert!((p.yaw - 1.0).abs() < 1e-5, "1 rad/s for 1 s, got {}", p.yaw);
+    let [left, right] = body.stats().wheel_travel_m;
+    assert!(
+        (right - 0.115).abs() < 1e-5 && (left + 0.115).abs() < 1e-5,
+        "wheels roll ±b/2 per radian"
+    );
+    // A full circle of radius 0.5 m comes back to the start.
+    for _ in 0..((std::f32::consts::TAU / 0.5 / 0.2).round() as usize) {
+        body.drive(Twist::new(0.25, 0.5)).unwrap();
+    }
+    let q = body.pose();
+    assert!(
+        q.x.abs() < 0.02 && q.y.abs() < 0.02,
+        "back near the start: {q:?}"
+    );
+}

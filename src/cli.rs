@@ -1,0 +1,122 @@
+//! The command-line grammar. Bad arguments are reported as one line naming the argument.
+
+use std::process::ExitCode;
+
+use clap::error::ErrorKind;
+use clap::{Parser, Subcommand, ValueEnum};
+use mdrl_core::{BaselinePolicy, Pose};
+
+/// Memory-based deep reinforcement learning for a robot that explores rooms by itself.
+#[derive(Debug, Parser)]
+#[command(name = "mdrl", version, about, propagate_version = true)]
+pub struct Cli {
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// List the shipped worlds with their size, shape count and free floor area.
+    Worlds(WorldsArgs),
+    /// Show the raw depth, the IR readings and the fused frame at a pose: a world author's
+    /// debugging tool.
+    Sense(SenseArgs),
+    /// Drive a simple policy in a world and report speed, collisions, coverage and reward.
+    Sim(SimArgs),
+}
+
+#[derive(Debug, clap::Args)]
+pub struct WorldsArgs {
+    /// Print JSON instead of a table.
+    #[arg(long)]
+    pub json: bool,
+}
+
+#[derive(Debug, Clone, Copy, ValueEnum)]
+pub enum SenseFormat {
+    /// Everything as JSON: depth in metres, ranges, the fused frame's bytes.
+    Json,
+    /// A binary PGM image, raw depth (left) beside the fused frame (right), the IR readings in
+    /// a comment.
+    Pgm,
+}
+
+#[derive(Debug, clap::Args)]
+pub struct SenseArgs {
+    /// A shipped world's name, or the path of a world JSON file.
+    #[arg(long)]
+    pub world: String,
+    /// The robot's pose: x and y in metres, yaw in radians.
+    #[arg(long, value_name = "X,Y,YAW", value_parser = parse_pose, allow_hyphen_values = true)]
+    pub pose: Pose,
+    /// Seed of the sensor noise.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Exact readings, without noise or dropout.
+    #[arg(long)]
+    pub no_noise: bool,
+    /// Output format.
+    #[arg(long, value_enum, default_value_t = SenseFormat::Json)]
+    pub format: SenseFormat,
+}
+
+#[derive(Debug, clap::Args)]
+pub struct SimArgs {
+    /// A shipped world's name, or the path of a world JSON file.
+    #[arg(long, default_value = "simple")]
+    pub world: String,
+    /// Control steps (0.2 s each) to drive.
+    #[arg(long, default_value_t = 1000, value_parser = clap::value_parser!(u64).range(1..=100_000_000))]
+    pub steps: u64,
+    /// The policy: random, forward or wander.
+    #[arg(long, default_value = "wander", value_parser = parse_policy)]
+    pub policy: BaselinePolicy,
+    /// Seed of the sensor noise and of the policy's random choices.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+}
+
+fn parse_pose(text: &str) -> Result<Pose, String> {
+    let parts: Vec<&str> = text.split(',').map(str::trim).collect();
+    let numbers: Result<Vec<f32>, _> = parts.iter().map(|p| p.parse::<f32>()).collect();
+    match numbers {
+        Ok(n) if n.len() == 3 && n.iter().all(|v| v.is_finite()) => Ok(Pose::new(n[0], n[1], n[2])),
+        _ => Err(
+            "expected three finite numbers x,y,yaw (metres, metres, radians), e.g. 0.5,-1,1.57"
+                .into(),
+        ),
+    }
+}
+
+fn parse_policy(text: &str) -> Result<BaselinePolicy, String> {
+    BaselinePolicy::from_name(text).ok_or_else(|| {
+        let names: Vec<&str> = BaselinePolicy::ALL.iter().map(|p| p.name()).collect();
+        format!("expected one of {}", names.join(", "))
+    })
+}
+
+/// Prints help and version as clap does; any other error as its first line only, which names
+/// the argument, and exits with 2.
+pub fn report_usage_error(error: clap::Error) -> ExitCode {
+    match error.kind() {
+        ErrorKind::DisplayHelp
+        | ErrorKind::DisplayVersion
+        | ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand => {
+            let _ = error.print();
+            if error.kind() == ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand {
+                ExitCode::from(2)
+            } else {
+                ExitCode::SUCCESS
+            }
+        }
+        _ => {
+            let rendered = error.render().to_string();
+            let line = rendered
+                .lines()
+                .find(|l| !l.trim().is_empty())
+                .unwrap_or("error: invalid arguments");
+            eprintln!("{line}");
+            ExitCode::from(2)
+        }
+    }
+}
