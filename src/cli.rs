@@ -50,7 +50,7 @@ pub struct SenseArgs {
     #[arg(long, value_name = "X,Y,YAW", value_parser = parse_pose, allow_hyphen_values = true)]
     pub pose: Pose,
     /// Seed of the sensor noise.
-    #[arg(long, default_value_t = 0)]
+    #[arg(long, default_value_t = 0, allow_negative_numbers = true)]
     pub seed: u64,
     /// Exact readings, without noise or dropout.
     #[arg(long)]
@@ -66,13 +66,14 @@ pub struct SimArgs {
     #[arg(long, default_value = "simple")]
     pub world: String,
     /// Control steps (0.2 s each) to drive.
-    #[arg(long, default_value_t = 1000, value_parser = clap::value_parser!(u64).range(1..=100_000_000))]
+    #[arg(long, default_value_t = 1000, allow_negative_numbers = true,
+          value_parser = clap::value_parser!(u64).range(1..=100_000_000))]
     pub steps: u64,
     /// The policy: random, forward or wander.
     #[arg(long, default_value = "wander", value_parser = parse_policy)]
     pub policy: BaselinePolicy,
     /// Seed of the sensor noise and of the policy's random choices.
-    #[arg(long, default_value_t = 0)]
+    #[arg(long, default_value_t = 0, allow_negative_numbers = true)]
     pub seed: u64,
 }
 
@@ -110,12 +111,15 @@ pub fn report_usage_error(error: clap::Error) -> ExitCode {
             }
         }
         _ => {
+            // clap's message is the first paragraph (a list of missing arguments continues it on
+            // indented lines); usage and tips follow a blank line.
             let rendered = error.render().to_string();
-            let line = rendered
+            let paragraph: Vec<&str> = rendered
                 .lines()
-                .find(|l| !l.trim().is_empty())
-                .unwrap_or("error: invalid arguments");
-            eprintln!("{line}");
+                .map(str::trim)
+                .take_while(|l| !l.is_empty())
+                .collect();
+            eprintln!("{}", paragraph.join(" "));
             ExitCode::from(2)
         }
     }

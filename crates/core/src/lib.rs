@@ -4,7 +4,7 @@
 //! short-term memory, reward).
 //!
 //! The paper is Hamed Ghazvini et al., "MDRL" (see `docs/` and `SPEC.md`): its Algorithm 1 is
-//! `Body::sense` → [`fuse`] → [`FrameStack`] → act → `Body::drive` → [`reward`]. Nothing here
+//! `Body::sense` → [`fuse`] → [`FrameStack`] → act → `Body::drive` → [`reward()`]. Nothing here
 //! knows burn, files, threads or clocks, so the crate builds unchanged for `wasm32`.
 #![warn(missing_docs)]
 
