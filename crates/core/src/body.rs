@@ -17,6 +17,20 @@ pub trait Body {
 
     /// The body's pose: ground truth in simulation, wheel odometry on the robot.
     fn pose(&self) -> Pose;
+
+    /// Share of the free floor covered so far, 0 to 1, where the body knows the floor (the
+    /// simulator does; a real robot does not, and reports `None`).
+    fn coverage(&self) -> Option<f32> {
+        None
+    }
+
+    /// Everything a checkpoint needs to continue this body exactly where it is (pose, noise
+    /// generators, counters), as bytes.
+    fn save_state(&self) -> Vec<u8>;
+
+    /// Continues from a state written by [`Body::save_state`], when a run resumes from its
+    /// checkpoint. This is the only way a body's pose changes other than by driving.
+    fn load_state(&mut self, state: &[u8]) -> Result<(), BodyError>;
 }
 
 /// What happened during one control period of [`Body::drive`].

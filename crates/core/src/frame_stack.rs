@@ -9,7 +9,7 @@ use crate::frame::{FRAME_LEN, Frame};
 pub const MAX_STACK_FRAMES: usize = 16;
 
 /// The last n frames in a ring, read newest first.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone)]
 pub struct FrameStack {
     frames: Vec<Frame>,
     /// Slot of the newest frame; `None` until the first push.
@@ -89,6 +89,16 @@ impl FrameStack {
                 *value = f32::from(byte) * (1.0 / 255.0);
             }
         }
+    }
+}
+
+/// Two stacks are equal when they read the same frames newest first, wherever their rings
+/// happen to start.
+impl PartialEq for FrameStack {
+    fn eq(&self, other: &Self) -> bool {
+        self.len() == other.len()
+            && self.is_empty() == other.is_empty()
+            && self.newest_first().eq(other.newest_first())
     }
 }
 

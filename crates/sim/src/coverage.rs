@@ -140,6 +140,39 @@ impl CoverageGrid {
         self.free_count as f32 * self.cell_m * self.cell_m
     }
 
+    /// The covered cells as a bit mask (row-major, least significant bit first), for
+    /// checkpoints.
+    pub fn covered_mask(&self) -> Vec<u8> {
+        let mut mask = vec![0u8; self.covered.len().div_ceil(8)];
+        for (i, _) in self.covered.iter().enumerate().filter(|(_, c)| **c) {
+            mask[i / 8] |= 1 << (i % 8);
+        }
+        mask
+    }
+
+    /// Restores the covered cells from [`CoverageGrid::covered_mask`] of the same grid.
+    pub fn restore_mask(&mut self, mask: &[u8]) -> Result<(), String> {
+        if mask.len() != self.covered.len().div_ceil(8) {
+            return Err(format!(
+                "coverage mask of {} bytes does not fit a grid of {} cells",
+                mask.len(),
+                self.covered.len()
+            ));
+        }
+        let mut covered_count = 0;
+        for (i, cell) in self.covered.iter_mut().enumerate() {
+            *cell = mask[i / 8] & (1 << (i % 8)) != 0;
+            if *cell && !self.free[i] {
+                return Err(format!(
+                    "coverage mask marks cell {i}, which is not free floor"
+                ));
+            }
+            covered_count += usize::from(*cell);
+        }
+        self.covered_count = covered_count;
+        Ok(())
+    }
+
     /// Whether cell (`column`, `row`) is free floor.
     pub fn is_free(&self, column: usize, row: usize) -> bool {
         self.free[row * self.columns + column]

@@ -2,8 +2,8 @@
 
 use glam::Vec2;
 use mdrl_core::{
-    Body, BodyError, CameraConfig, ConfigError, DriveOutcome, FRAME_LEN, Pose, RangeSensorConfig,
-    RawSensors, Rng, RobotConfig, Twist,
+    Body, BodyError, BodyErrorKind, CameraConfig, ConfigError, DriveOutcome, FRAME_LEN, Pose,
+    RangeSensorConfig, RawSensors, Rng, RobotConfig, Twist,
 };
 use serde::{Deserialize, Serialize};
 
@@ -245,4 +245,50 @@ impl Body for SimBody {
     fn pose(&self) -> Pose {
         self.pose
     }
+
+    fn coverage(&self) -> Option<f32> {
+        Some(self.coverage.fraction())
+    }
+
+    fn save_state(&self) -> Vec<u8> {
+        let state = SimState {
+            world: self.world().name.clone(),
+            pose: self.pose,
+            depth_rng: self.depth_rng.clone(),
+            range_rng: self.range_rng.clone(),
+            covered: self.coverage.covered_mask(),
+            stats: self.stats.clone(),
+        };
+        serde_json::to_vec(&state).expect("a sim state serialises")
+    }
+
+    fn load_state(&mut self, bytes: &[u8]) -> Result<(), BodyError> {
+        let bad = |message: String| BodyError::new(BodyErrorKind::Protocol, message);
+        let state: SimState = serde_json::from_slice(bytes)
+            .map_err(|e| bad(format!("not a simulator state: {e}")))?;
+        if state.world != self.world().name {
+            return Err(bad(format!(
+                "the state is of world \"{}\", this body is in \"{}\"",
+                state.world,
+                self.world().name
+            )));
+        }
+        self.coverage.restore_mask(&state.covered).map_err(bad)?;
+        self.pose = state.pose;
+        self.depth_rng = state.depth_rng;
+        self.range_rng = state.range_rng;
+        self.stats = state.stats;
+        Ok(())
+    }
+}
+
+/// What [`Body::save_state`] stores for a simulated body.
+#[derive(Serialize, Deserialize)]
+struct SimState {
+    world: String,
+    pose: Pose,
+    depth_rng: Rng,
+    range_rng: Rng,
+    covered: Vec<u8>,
+    stats: SimStats,
 }

@@ -1,0 +1,176 @@
+//! Checkpoints: everything needed to continue a run exactly where it was, as one
+//! [`Container`]: the trainer's counters, exploration and RNG state, the body's state, the
+//! replay contents, the frame stack, every network and every optimiser state.
+//!
+//! The bytes are written to disk atomically by [`crate::run_dir`] (with the `fs` feature).
+
+use burn::optim::{AdamConfig, ModuleOptimizer};
+use burn::prelude::Device;
+use burn::tensor::Bytes;
+use mdrl_core::{Body, FRAME_LEN, Frame, FrameStack, Rng};
+use serde::{Deserialize, Serialize};
+
+use crate::container::Container;
+use crate::metrics::MetricAccumulator;
+use crate::replay::Replay;
+use crate::run_config::RunConfig;
+use crate::trainer::{Agent, TrainError, Trainer};
+use crate::weights::{load_module, record_bytes};
+
+/// The first bytes of a checkpoint file.
+pub const CHECKPOINT_MAGIC: &[u8; 8] = b"MDRLCKP1";
+
+/// The small part of a checkpoint, as JSON.
+#[derive(Serialize, Deserialize)]
+struct TrainerState {
+    config: RunConfig,
+    step: u64,
+    rng: Rng,
+    metrics: MetricAccumulator,
+    distance_m: f64,
+    learning: bool,
+}
+
+/// Why a checkpoint could not be read back.
+#[derive(Debug, Clone, PartialEq)]
+pub enum CheckpointError {
+    /// The file is damaged or of another kind.
+    Format(String),
+    /// The run could not be rebuilt from it.
+    Train(TrainError),
+}
+
+impl core::fmt::Display for CheckpointError {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        match self {
+            Self::Format(e) => write!(f, "checkpoint: {e}"),
+            Self::Train(e) => write!(f, "checkpoint: {e}"),
+        }
+    }
+}
+
+impl std::error::Error for CheckpointError {}
+
+fn format_error(e: impl core::fmt::Display) -> CheckpointError {
+    CheckpointError::Format(e.to_string())
+}
+
+fn optimizer_bytes(optimizer: &ModuleOptimizer) -> Vec<u8> {
+    optimizer
+        .into_bytes()
+        .expect("optimizer state serialises")
+        .to_vec()
+}
+
+fn load_optimizer(bytes: &[u8]) -> Result<ModuleOptimizer, CheckpointError> {
+    AdamConfig::new()
+        .with_epsilon(1e-8)
+        .init()
+        .from_bytes(Bytes::from_bytes_vec(bytes.to_vec()))
+        .map_err(format_error)
+}
+
+impl<B: Body> Trainer<B> {
+    /// The whole run as checkpoint bytes.
+    pub fn checkpoint(&self) -> Vec<u8> {
+        let mut c = Container::new();
+        let state = TrainerState {
+            config: self.config.clone(),
+            step: self.step,
+            rng: self.rng.clone(),
+            metrics: self.metrics.clone(),
+            distance_m: self.distance_m,
+            learning: self.learning,
+        };
+        c.put(
+            "state",
+            serde_json::to_vec_pretty(&state).expect("state serialises"),
+        );
+        c.put("body", self.body.save_state());
+        c.put("replay", self.replay.to_bytes());
+        c.put(
+            "frame_stack",
+            self.stack
+                .newest_first()
+                .flat_map(|f| f.as_bytes().iter().copied())
+                .collect(),
+        );
+        match &self.agent {
+            Agent::Dqn(agent) => {
+                c.put("online", record_bytes(agent.online()));
+                c.put("target", record_bytes(agent.target()));
+                c.put("optimizer", optimizer_bytes(agent.optimizer()));
+            }
+            Agent::Ddpg(agent) => {
+                let (actor_target, critic_target) = agent.targets();
+                let (actor_optimizer, critic_optimizer) = agent.optimizers();
+                c.put("actor", record_bytes(agent.actor()));
+                c.put("critic", record_bytes(agent.critic()));
+                c.put("actor_target", record_bytes(actor_target));
+                c.put("critic_target", record_bytes(critic_target));
+                c.put("actor_optimizer", optimizer_bytes(actor_optimizer));
+                c.put("critic_optimizer", optimizer_bytes(critic_optimizer));
+            }
+        }
+        c.to_bytes(CHECKPOINT_MAGIC)
+    }
+
+    /// Continues a run from checkpoint `bytes` with `body`, a fresh body of the same world.
+    pub fn resume(bytes: &[u8], body: B, device: &Device) -> Result<Self, CheckpointError> {
+        let c = Container::from_bytes(bytes, CHECKPOINT_MAGIC).map_err(format_error)?;
+        let state: TrainerState =
+            serde_json::from_slice(c.get("state").map_err(format_error)?).map_err(format_error)?;
+        let mut trainer =
+            Trainer::new(state.config, body, device).map_err(CheckpointError::Train)?;
+        trainer
+            .body
+            .load_state(c.get("body").map_err(format_error)?)
+            .map_err(|e| CheckpointError::Train(TrainError::Body(e)))?;
+        trainer.replay = Replay::from_bytes(c.get("replay").map_err(format_error)?)
+            .map_err(CheckpointError::Format)?;
+        let n = trainer.config.memory.stack_frames;
+        let frames = c.get("frame_stack").map_err(format_error)?;
+        if frames.len() != n * FRAME_LEN {
+            return Err(CheckpointError::Format(format!(
+                "frame stack of {} bytes for n = {n}",
+                frames.len()
+            )));
+        }
+        let mut stack = FrameStack::new(n).map_err(format_error)?;
+        for frame in frames.chunks_exact(FRAME_LEN).rev() {
+            stack.push(&Frame::from_bytes(frame).expect("exact length"));
+        }
+        trainer.stack = stack;
+        let get = |name: &str| c.get(name).map_err(format_error);
+        match &mut trainer.agent {
+            Agent::Dqn(agent) => {
+                let online = load_module(agent.blank_network(device), get("online")?, "online")
+                    .map_err(format_error)?;
+                let target = load_module(agent.blank_network(device), get("target")?, "target")
+                    .map_err(format_error)?;
+                agent.restore(online, target, load_optimizer(get("optimizer")?)?);
+            }
+            Agent::Ddpg(agent) => {
+                let blank = || agent.blank_networks(device);
+                let actor = load_module(blank().0, get("actor")?, "actor").map_err(format_error)?;
+                let critic =
+                    load_module(blank().1, get("critic")?, "critic").map_err(format_error)?;
+                let actor_target = load_module(blank().0, get("actor_target")?, "actor_target")
+                    .map_err(format_error)?;
+                let critic_target = load_module(blank().1, get("critic_target")?, "critic_target")
+                    .map_err(format_error)?;
+                let optimizers = (
+                    load_optimizer(get("actor_optimizer")?)?,
+                    load_optimizer(get("critic_optimizer")?)?,
+                );
+                agent.restore((actor, critic, actor_target, critic_target), optimizers);
+            }
+        }
+        trainer.step = state.step;
+        trainer.rng = state.rng;
+        trainer.metrics = state.metrics;
+        trainer.distance_m = state.distance_m;
+        trainer.learning = state.learning;
+        Ok(trainer)
+    }
+}

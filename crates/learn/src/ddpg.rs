@@ -1,0 +1,292 @@
+//! Pixel DDPG for continuous actions (paper section 2.3; Algorithm 1, lines 42 to 59; SPEC
+//! section 8), read top to bottom: act with the actor plus Gaussian noise, then on a sampled
+//! batch regress the critic onto r + γ · Q′(s′, μ′(s′)), push the actor up the critic's
+//! gradient (paper eq. 4), and move both target networks softly.
+
+use burn::nn::loss::{MseLoss, Reduction};
+use burn::optim::{AdamConfig, GradientsParams, ModuleOptimizer};
+use burn::prelude::*;
+use mdrl_core::{ConfigError, ContinuousAction, FRAME_HEIGHT, FRAME_WIDTH, Rng};
+use serde::{Deserialize, Serialize};
+
+use crate::dqn::{trainable, unit_interval};
+use crate::init::seeded_init;
+use crate::networks::{Actor, ActorConfig, Critic, CriticConfig};
+use crate::replay::Batch;
+use crate::soft_update::soft_update;
+
+/// DDPG hyperparameters; defaults from SPEC section 8.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct DdpgConfig {
+    /// Adam learning rate of the actor (1e-4, the DDPG paper).
+    pub actor_learning_rate: f64,
+    /// Adam learning rate of the critic (1e-3).
+    pub critic_learning_rate: f64,
+    /// Discount γ (0.99).
+    pub gamma: f32,
+    /// Transitions per update (64).
+    pub batch_size: usize,
+    /// Soft target update rate τ (0.005).
+    pub tau: f32,
+    /// σ of the Gaussian exploration noise added to each action component (0.2, the paper).
+    pub noise_sigma: f32,
+}
+
+impl Default for DdpgConfig {
+    fn default() -> Self {
+        Self {
+            actor_learning_rate: 1e-4,
+            critic_learning_rate: 1e-3,
+            gamma: 0.99,
+            batch_size: 64,
+            tau: 0.005,
+            noise_sigma: 0.2,
+        }
+    }
+}
+
+impl DdpgConfig {
+    /// Checks every field.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        for (field, lr) in [
+            ("actor_learning_rate", self.actor_learning_rate),
+            ("critic_learning_rate", self.critic_learning_rate),
+        ] {
+            if !(lr.is_finite() && lr > 0.0) {
+                return Err(ConfigError::new(
+                    field,
+                    format!("must be positive, got {lr}"),
+                ));
+            }
+        }
+        unit_interval("gamma", self.gamma)?;
+        unit_interval("tau", self.tau)?;
+        if !(self.noise_sigma.is_finite() && self.noise_sigma >= 0.0) {
+            return Err(ConfigError::new(
+                "noise_sigma",
+                format!("must be ≥ 0, got {}", self.noise_sigma),
+            ));
+        }
+        if !(1..=4096).contains(&self.batch_size) {
+            return Err(ConfigError::new(
+                "batch_size",
+                format!("must be from 1 to 4096, got {}", self.batch_size),
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// The DDPG agent: actor and critic, their targets and their optimisers.
+pub struct DdpgAgent {
+    config: DdpgConfig,
+    stack_frames: usize,
+    train_device: Device,
+    device: Device,
+    actor: Actor,
+    critic: Critic,
+    actor_target: Actor,
+    critic_target: Critic,
+    actor_optimizer: ModuleOptimizer,
+    critic_optimizer: ModuleOptimizer,
+}
+
+impl DdpgAgent {
+    /// A fresh agent; targets start as copies (Algorithm 1, line 45). `device` is plain.
+    /// Weights are drawn from `init_rng` ([`crate::init::seeded_init`]).
+    pub fn new(
+        config: DdpgConfig,
+        stack_frames: usize,
+        device: &Device,
+        init_rng: &mut Rng,
+    ) -> Self {
+        let train_device = device.clone().autodiff();
+        let actor = seeded_init(
+            ActorConfig::new()
+                .with_stack_frames(stack_frames)
+                .init(&train_device),
+            init_rng,
+        );
+        let critic = seeded_init(
+            CriticConfig::new()
+                .with_stack_frames(stack_frames)
+                .init(&train_device),
+            init_rng,
+        );
+        Self {
+            config,
+            stack_frames,
+            device: device.clone(),
+            actor_target: actor.valid(),
+            critic_target: critic.valid(),
+            actor,
+            critic,
+            train_device,
+            actor_optimizer: AdamConfig::new().with_epsilon(1e-8).init(),
+            critic_optimizer: AdamConfig::new().with_epsilon(1e-8).init(),
+        }
+    }
+
+    /// The hyperparameters.
+    pub fn config(&self) -> &DdpgConfig {
+        &self.config
+    }
+
+    /// μ(s) for one state, without noise.
+    pub fn policy(&self, state: &[f32]) -> ContinuousAction {
+        actor_action(&self.actor.valid(), state, self.stack_frames, &self.device)
+    }
+
+    /// μ(s) + N(0, σ²) on each component, clipped to its range (Algorithm 1, line 48), with the
+    /// noiseless action.
+    pub fn act(
+        &self,
+        state: &[f32],
+        sigma: f32,
+        rng: &mut Rng,
+    ) -> (ContinuousAction, ContinuousAction) {
+        let clean = self.policy(state);
+        let noisy = ContinuousAction::new(
+            clean.turn + sigma * rng.normal(),
+            clean.gas + sigma * rng.normal(),
+        );
+        (noisy, clean)
+    }
+
+    /// One update of critic and actor on `batch`; returns (critic loss, actor loss).
+    pub fn learn(&mut self, batch: &mut Batch) -> (f32, f32) {
+        let size = batch.size;
+        let shape = [size, self.stack_frames, FRAME_HEIGHT, FRAME_WIDTH];
+        let states = Tensor::<4>::from_data(
+            TensorData::new(std::mem::take(&mut batch.states), shape),
+            &self.train_device,
+        );
+        let next_states = Tensor::<4>::from_data(
+            TensorData::new(std::mem::take(&mut batch.next_states), shape),
+            &self.device,
+        );
+        let actions: Vec<f32> = batch.actions.iter().flat_map(|a| *a).collect();
+        let actions =
+            Tensor::<2>::from_data(TensorData::new(actions, [size, 2]), &self.train_device);
+        let rewards = Tensor::<2>::from_data(
+            TensorData::new(batch.rewards.clone(), [size, 1]),
+            &self.device,
+        );
+
+        // Critic: y = r + γ Q′(s′, μ′(s′)) (paper eq. 3), minimise (Q(s, a) − y)² (eq. 2).
+        let next_actions = self.actor_target.forward(next_states.clone());
+        let next_q = self.critic_target.forward(next_states, next_actions);
+        let targets = (rewards + next_q.mul_scalar(self.config.gamma)).autodiff();
+        let critic_loss = MseLoss::new().forward(
+            self.critic.forward(states.clone(), actions),
+            targets,
+            Reduction::Mean,
+        );
+        let critic_loss_value = critic_loss.clone().into_scalar::<f32>();
+        let grads = GradientsParams::from_grads(critic_loss.backward(), &self.critic);
+        self.critic = self.critic_optimizer.step(
+            self.config.critic_learning_rate,
+            self.critic.clone(),
+            grads,
+        );
+
+        // Actor: ascend Q(s, μ(s)) (eq. 4). The critic's weights are held fixed (a plain copy), so
+        // the gradient reaches only the actor, through the action.
+        let critic = self.critic.valid();
+        let actor_loss = critic
+            .forward(states.clone(), self.actor.forward(states))
+            .mean()
+            .neg();
+        let actor_loss_value = actor_loss.clone().into_scalar::<f32>();
+        let grads = GradientsParams::from_grads(actor_loss.backward(), &self.actor);
+        self.actor =
+            self.actor_optimizer
+                .step(self.config.actor_learning_rate, self.actor.clone(), grads);
+
+        self.actor_target = soft_update(
+            self.actor_target.clone(),
+            &self.actor.valid(),
+            self.config.tau,
+        );
+        self.critic_target = soft_update(self.critic_target.clone(), &critic, self.config.tau);
+        (critic_loss_value, actor_loss_value)
+    }
+
+    /// The actor, as trained.
+    pub fn actor(&self) -> &Actor {
+        &self.actor
+    }
+
+    /// The critic, as trained.
+    pub fn critic(&self) -> &Critic {
+        &self.critic
+    }
+
+    /// The target networks (actor, critic).
+    pub fn targets(&self) -> (&Actor, &Critic) {
+        (&self.actor_target, &self.critic_target)
+    }
+
+    /// The optimisers (actor, critic).
+    pub fn optimizers(&self) -> (&ModuleOptimizer, &ModuleOptimizer) {
+        (&self.actor_optimizer, &self.critic_optimizer)
+    }
+
+    /// Replaces networks and optimiser states, as read from a checkpoint.
+    pub fn restore(
+        &mut self,
+        nets: (Actor, Critic, Actor, Critic),
+        optimizers: (ModuleOptimizer, ModuleOptimizer),
+    ) {
+        let (actor, critic) = self.blank_networks(&self.train_device);
+        self.actor = trainable(actor, &nets.0);
+        self.critic = trainable(critic, &nets.1);
+        self.actor_target = nets.2.valid();
+        self.critic_target = nets.3.valid();
+        (self.actor_optimizer, self.critic_optimizer) = optimizers;
+    }
+
+    /// Starts from trained weights: networks and targets become them, the optimisers start
+    /// afresh.
+    pub fn start_from(&mut self, actor: Actor, critic: Critic) {
+        self.restore(
+            (actor.clone(), critic.clone(), actor, critic),
+            (
+                AdamConfig::new().with_epsilon(1e-8).init(),
+                AdamConfig::new().with_epsilon(1e-8).init(),
+            ),
+        );
+    }
+
+    /// Blank networks of this agent's shape on `device`, to load records into.
+    pub fn blank_networks(&self, device: &Device) -> (Actor, Critic) {
+        (
+            ActorConfig::new()
+                .with_stack_frames(self.stack_frames)
+                .init(device),
+            CriticConfig::new()
+                .with_stack_frames(self.stack_frames)
+                .init(device),
+        )
+    }
+}
+
+/// μ(s) of one state through `actor` on `device`.
+pub fn actor_action(
+    actor: &Actor,
+    state: &[f32],
+    stack_frames: usize,
+    device: &Device,
+) -> ContinuousAction {
+    let input = Tensor::<4>::from_data(
+        TensorData::new(state.to_vec(), [1, stack_frames, FRAME_HEIGHT, FRAME_WIDTH]),
+        device,
+    );
+    let out: Vec<f32> = actor
+        .forward(input)
+        .into_data()
+        .try_into_vec::<f32>()
+        .expect("f32 output");
+    ContinuousAction::new(out[0], out[1])
+}

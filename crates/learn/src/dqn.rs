@@ -1,0 +1,287 @@
+//! DQN with the short-term memory of stacked frames (paper section 2.2; Algorithm 1, lines
+//! 28 to 41; SPEC section 8), read top to bottom: act ε-greedily, then on a sampled batch
+//! regress Q(s, a) onto r + γ · max Q′(s′, ·) and move the target network softly.
+
+use burn::nn::loss::{HuberLossConfig, MseLoss, Reduction};
+use burn::optim::{AdamConfig, GradientsParams, ModuleOptimizer};
+use burn::prelude::*;
+use mdrl_core::{ConfigError, DiscreteAction, Rng};
+use serde::{Deserialize, Serialize};
+
+use crate::init::seeded_init;
+use crate::networks::{DqnNet, DqnNetConfig};
+use crate::replay::Batch;
+use crate::schedule::linear_schedule;
+use crate::soft_update::soft_update;
+
+/// The TD loss.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum TdLoss {
+    /// Mean squared TD error, as in the paper (Algorithm 1, line 39).
+    Mse,
+    /// Huber (smooth L1) with δ = 1, less sensitive to large TD errors.
+    Huber,
+}
+
+/// DQN hyperparameters; defaults from SPEC section 8.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct DqnConfig {
+    /// Adam learning rate (1e-3, the paper).
+    pub learning_rate: f64,
+    /// Discount γ (0.99).
+    pub gamma: f32,
+    /// Transitions per update (32).
+    pub batch_size: usize,
+    /// Soft target update rate τ (0.005).
+    pub tau: f32,
+    /// ε at the first step (1.0).
+    pub epsilon_start: f32,
+    /// ε after annealing (0.1).
+    pub epsilon_end: f32,
+    /// Steps over which ε falls linearly from start to end (50,000).
+    pub epsilon_anneal_steps: u64,
+    /// The TD loss (mse, as in the paper, or huber).
+    pub loss: TdLoss,
+}
+
+impl Default for DqnConfig {
+    fn default() -> Self {
+        Self {
+            learning_rate: 1e-3,
+            gamma: 0.99,
+            batch_size: 32,
+            tau: 0.005,
+            epsilon_start: 1.0,
+            epsilon_end: 0.1,
+            epsilon_anneal_steps: 50_000,
+            loss: TdLoss::Mse,
+        }
+    }
+}
+
+impl DqnConfig {
+    /// Checks every field.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        if !(self.learning_rate.is_finite() && self.learning_rate > 0.0) {
+            return Err(ConfigError::new(
+                "learning_rate",
+                format!("must be positive, got {}", self.learning_rate),
+            ));
+        }
+        unit_interval("gamma", self.gamma)?;
+        unit_interval("tau", self.tau)?;
+        unit_interval("epsilon_start", self.epsilon_start)?;
+        unit_interval("epsilon_end", self.epsilon_end)?;
+        if !(1..=4096).contains(&self.batch_size) {
+            return Err(ConfigError::new(
+                "batch_size",
+                format!("must be from 1 to 4096, got {}", self.batch_size),
+            ));
+        }
+        Ok(())
+    }
+
+    /// ε at `step` (linear annealing, then constant).
+    pub fn epsilon(&self, step: u64) -> f32 {
+        linear_schedule(
+            self.epsilon_start,
+            self.epsilon_end,
+            self.epsilon_anneal_steps,
+            step,
+        )
+    }
+}
+
+pub(crate) fn unit_interval(field: &str, value: f32) -> Result<(), ConfigError> {
+    if (0.0..=1.0).contains(&value) {
+        Ok(())
+    } else {
+        Err(ConfigError::new(
+            field,
+            format!("must be within [0, 1], got {value}"),
+        ))
+    }
+}
+
+/// The DQN agent: online and target networks and the online network's optimiser.
+pub struct DqnAgent {
+    config: DqnConfig,
+    stack_frames: usize,
+    /// The device gradients are taken on (the plain device with autodiff).
+    train_device: Device,
+    /// The device of the target network and of inference.
+    device: Device,
+    online: DqnNet,
+    target: DqnNet,
+    optimizer: ModuleOptimizer,
+}
+
+impl DqnAgent {
+    /// A fresh agent for states of `stack_frames` frames; the target starts as a copy of the
+    /// online network (Algorithm 1, line 30). `device` is a plain device (no autodiff).
+    /// Weights are drawn from `init_rng` ([`crate::init::seeded_init`]).
+    pub fn new(
+        config: DqnConfig,
+        stack_frames: usize,
+        device: &Device,
+        init_rng: &mut Rng,
+    ) -> Self {
+        let train_device = device.clone().autodiff();
+        let online = seeded_init(
+            DqnNetConfig::new(stack_frames).init(&train_device),
+            init_rng,
+        );
+        let target = online.valid();
+        Self {
+            config,
+            stack_frames,
+            train_device,
+            device: device.clone(),
+            online,
+            target,
+            optimizer: AdamConfig::new().with_epsilon(1e-8).init(),
+        }
+    }
+
+    /// The hyperparameters.
+    pub fn config(&self) -> &DqnConfig {
+        &self.config
+    }
+
+    /// Q values of one state (`[n, 60, 80]` floats), in action order Left, Right, Forward.
+    pub fn q_values(&self, state: &[f32]) -> [f32; 3] {
+        q_values(&self.online.valid(), state, self.stack_frames, &self.device)
+    }
+
+    /// ε-greedy action (Algorithm 1, line 33), with the Q values it was chosen from.
+    pub fn act(&self, state: &[f32], epsilon: f32, rng: &mut Rng) -> (DiscreteAction, [f32; 3]) {
+        let q = self.q_values(state);
+        let action = if rng.next_f32() < epsilon {
+            DiscreteAction::ALL[rng.below(3) as usize]
+        } else {
+            greedy(q)
+        };
+        (action, q)
+    }
+
+    /// One gradient step on `batch` (Algorithm 1, lines 38 to 40); returns the TD loss.
+    pub fn learn(&mut self, batch: &mut Batch) -> f32 {
+        let size = batch.size;
+        let shape = [
+            size,
+            self.stack_frames,
+            mdrl_core::FRAME_HEIGHT,
+            mdrl_core::FRAME_WIDTH,
+        ];
+        let states = Tensor::<4>::from_data(
+            TensorData::new(std::mem::take(&mut batch.states), shape),
+            &self.train_device,
+        );
+        let next_states = Tensor::<4>::from_data(
+            TensorData::new(std::mem::take(&mut batch.next_states), shape),
+            &self.device,
+        );
+        let actions: Vec<i64> = batch.actions.iter().map(|a| a[0] as i64).collect();
+        let actions =
+            Tensor::<2, Int>::from_data(TensorData::new(actions, [size, 1]), &self.train_device);
+        let rewards = Tensor::<2>::from_data(
+            TensorData::new(batch.rewards.clone(), [size, 1]),
+            &self.device,
+        );
+
+        // y = r + γ max_a Q′(s′, a): no terminal states, learning never resets (section 3.2).
+        let next_q = self.target.forward(next_states).max_dim(1); // [batch, 1]
+        let targets = (rewards + next_q.mul_scalar(self.config.gamma)).autodiff();
+        let q_taken = self.online.forward(states).gather(1, actions); // [batch, 1]
+        let loss = match self.config.loss {
+            TdLoss::Mse => MseLoss::new().forward(q_taken, targets, Reduction::Mean),
+            TdLoss::Huber => {
+                HuberLossConfig::new(1.0)
+                    .init()
+                    .forward(q_taken, targets, Reduction::Mean)
+            }
+        };
+        let loss_value = loss.clone().into_scalar::<f32>();
+        let grads = GradientsParams::from_grads(loss.backward(), &self.online);
+        self.online = self
+            .optimizer
+            .step(self.config.learning_rate, self.online.clone(), grads);
+        self.target = soft_update(self.target.clone(), &self.online.valid(), self.config.tau);
+        loss_value
+    }
+
+    /// The online network, as trained.
+    pub fn online(&self) -> &DqnNet {
+        &self.online
+    }
+
+    /// The target network.
+    pub fn target(&self) -> &DqnNet {
+        &self.target
+    }
+
+    /// The optimiser (for checkpoints).
+    pub fn optimizer(&self) -> &ModuleOptimizer {
+        &self.optimizer
+    }
+
+    /// Replaces networks and optimiser state, as read from a checkpoint.
+    pub fn restore(&mut self, online: DqnNet, target: DqnNet, optimizer: ModuleOptimizer) {
+        self.online = trainable(self.blank_network(&self.train_device), &online);
+        self.target = target.valid();
+        self.optimizer = optimizer;
+    }
+
+    /// Starts from trained weights: online and target become `net`, the optimiser starts afresh.
+    pub fn start_from(&mut self, net: DqnNet) {
+        self.target = net.valid();
+        self.online = trainable(self.blank_network(&self.train_device), &net);
+        self.optimizer = AdamConfig::new().with_epsilon(1e-8).init();
+    }
+
+    /// A blank network of this agent's shape on `device`, to load records into.
+    pub fn blank_network(&self, device: &Device) -> DqnNet {
+        DqnNetConfig::new(self.stack_frames).init(device)
+    }
+}
+
+/// `blank` (made on the training device) with the parameter values of `trained`: a module whose
+/// leaves take gradients, which a module loaded on a plain device and moved over would not.
+pub(crate) fn trainable<M: Module>(blank: M, trained: &M) -> M {
+    blank.load_record(trained.clone().into_record())
+}
+
+/// The action with the largest Q value (the first on ties).
+pub fn greedy(q: [f32; 3]) -> DiscreteAction {
+    let mut best = 0;
+    for i in 1..3 {
+        if q[i] > q[best] {
+            best = i;
+        }
+    }
+    DiscreteAction::ALL[best]
+}
+
+/// Q values of one state through `net` on `device`.
+pub fn q_values(net: &DqnNet, state: &[f32], stack_frames: usize, device: &Device) -> [f32; 3] {
+    let input = Tensor::<4>::from_data(
+        TensorData::new(
+            state.to_vec(),
+            [
+                1,
+                stack_frames,
+                mdrl_core::FRAME_HEIGHT,
+                mdrl_core::FRAME_WIDTH,
+            ],
+        ),
+        device,
+    );
+    let q: Vec<f32> = net
+        .forward(input)
+        .into_data()
+        .try_into_vec::<f32>()
+        .expect("f32 output");
+    [q[0], q[1], q[2]]
+}

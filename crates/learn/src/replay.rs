@@ -1,0 +1,356 @@
+//! Long-term memory: the replay of the last transitions (paper section 2.5; SPEC section 6).
+//!
+//! Learning is non-episodic, so the robot's life is one stream of fused frames f₀, f₁, … and
+//! transition k is (s_k, a_k, r_k, s_k+1) where s_k stacks f_k, f_k−1, …, f_k−n+1 (frames before
+//! f₀ are copies of f₀, as in [`mdrl_core::FrameStack`]). Each frame is stored once, as its 4,800
+//! bytes, in a ring addressed by its absolute index; stacks are rebuilt from indices when a
+//! batch is sampled. The ring holds the capacity's transitions plus the n frames of history
+//! the oldest of them needs, so every frame a sampled stack uses is still there: no stack can
+//! reach across the write position into frames that were overwritten.
+//!
+//! 50,000 transitions with n = 8 take 50,008 × 4,800 bytes ≈ 0.24 GB, where stacked f32 states
+//! for s and s′ would take about 15 GB.
+
+use mdrl_core::{ConfigError, FRAME_LEN, Frame, MAX_STACK_FRAMES, Rng};
+
+/// The replay memory.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Replay {
+    capacity: usize,
+    stack: usize,
+    /// Frame `i` lives at `frames[(i % ring) * FRAME_LEN..]`, `ring = capacity + stack`.
+    frames: Vec<u8>,
+    /// Frames pushed so far (the first one, then one per transition).
+    frames_pushed: u64,
+    /// Action and reward of transition `k` at `k % capacity`. Discrete actions store their
+    /// index in `[0]`; continuous ones store `[turn, gas]`.
+    actions: Vec<[f32; 2]>,
+    rewards: Vec<f32>,
+}
+
+/// A sampled batch, laid out as the networks take it.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Batch {
+    /// `[batch, n, 60, 80]` values `byte / 255`.
+    pub states: Vec<f32>,
+    /// `[batch, n, 60, 80]`, the states after each action.
+    pub next_states: Vec<f32>,
+    /// `[batch]` actions (discrete index in `[0]`, or `[turn, gas]`).
+    pub actions: Vec<[f32; 2]>,
+    /// `[batch]` rewards.
+    pub rewards: Vec<f32>,
+    /// How many transitions the batch holds.
+    pub size: usize,
+}
+
+impl Replay {
+    /// An empty memory for `capacity` transitions of states stacking `stack` frames.
+    pub fn new(capacity: usize, stack: usize) -> Result<Self, ConfigError> {
+        if capacity < 2 {
+            return Err(ConfigError::new(
+                "replay_capacity",
+                format!("must be at least 2, got {capacity}"),
+            ));
+        }
+        if !(1..=MAX_STACK_FRAMES).contains(&stack) {
+            return Err(ConfigError::new(
+                "stack_frames",
+                format!("must be from 1 to {MAX_STACK_FRAMES}, got {stack}"),
+            ));
+        }
+        let ring = capacity + stack;
+        Ok(Self {
+            capacity,
+            stack,
+            frames: vec![0; ring * FRAME_LEN],
+            frames_pushed: 0,
+            actions: vec![[0.0; 2]; capacity],
+            rewards: vec![0.0; capacity],
+        })
+    }
+
+    /// Transitions it can hold.
+    pub fn capacity(&self) -> usize {
+        self.capacity
+    }
+
+    /// n, frames per state.
+    pub fn stack_frames(&self) -> usize {
+        self.stack
+    }
+
+    /// Transitions stored now (at most the capacity).
+    pub fn len(&self) -> usize {
+        (self.transitions() as usize).min(self.capacity)
+    }
+
+    /// Whether no transition is stored.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// Transitions pushed over the memory's life.
+    pub fn transitions(&self) -> u64 {
+        self.frames_pushed.saturating_sub(1)
+    }
+
+    /// Bytes the memory holds for its frames, actions and rewards.
+    pub fn allocated_bytes(&self) -> usize {
+        self.frames.capacity() + self.actions.capacity() * 8 + self.rewards.capacity() * 4
+    }
+
+    fn ring(&self) -> u64 {
+        (self.capacity + self.stack) as u64
+    }
+
+    fn store_frame(&mut self, frame: &Frame) {
+        let slot = (self.frames_pushed % self.ring()) as usize;
+        self.frames[slot * FRAME_LEN..(slot + 1) * FRAME_LEN].copy_from_slice(frame.as_bytes());
+        self.frames_pushed += 1;
+    }
+
+    /// Starts the stream with the first frame the robot sees. Must be called once, before the
+    /// first [`Replay::push`].
+    pub fn push_first_frame(&mut self, frame: &Frame) {
+        assert_eq!(self.frames_pushed, 0, "the first frame is pushed once");
+        self.store_frame(frame);
+    }
+
+    /// Stores a transition: the `action` taken in the newest state, its `reward`, and the frame
+    /// seen after it. The oldest transition falls out when the memory is full.
+    pub fn push(&mut self, action: [f32; 2], reward: f32, next_frame: &Frame) {
+        assert!(self.frames_pushed > 0, "push_first_frame comes first");
+        let k = (self.transitions() % self.capacity as u64) as usize;
+        self.actions[k] = action;
+        self.rewards[k] = reward;
+        self.store_frame(next_frame);
+    }
+
+    /// The absolute index of the oldest transition still stored.
+    fn oldest(&self) -> u64 {
+        self.transitions().saturating_sub(self.capacity as u64)
+    }
+
+    /// The bytes of absolute frame `index`, which must still be in the ring.
+    fn frame(&self, index: u64) -> &[u8] {
+        debug_assert!(
+            index < self.frames_pushed && index + self.ring() >= self.frames_pushed,
+            "frame {index} is not in the ring"
+        );
+        let slot = (index % self.ring()) as usize;
+        &self.frames[slot * FRAME_LEN..(slot + 1) * FRAME_LEN]
+    }
+
+    /// The frames of the state whose newest frame is `newest`, newest first, with the start-up
+    /// fill: indices before 0 repeat frame 0.
+    pub fn stack_of(&self, newest: u64) -> impl Iterator<Item = &[u8]> + '_ {
+        (0..self.stack as u64).map(move |age| self.frame(newest.saturating_sub(age)))
+    }
+
+    /// Writes the state and next state of transition `k` (absolute index) normalised into
+    /// `state` and `next` (each n × 4,800 values).
+    fn write_transition(&self, k: u64, state: &mut [f32], next: &mut [f32]) {
+        for (frames, out) in [(self.stack_of(k), state), (self.stack_of(k + 1), next)] {
+            for (frame, chunk) in frames.zip(out.chunks_exact_mut(FRAME_LEN)) {
+                for (value, &byte) in chunk.iter_mut().zip(frame) {
+                    *value = f32::from(byte) * (1.0 / 255.0);
+                }
+            }
+        }
+    }
+
+    /// The absolute index of the `i`-th stored transition, 0 being the oldest.
+    pub fn absolute_index(&self, i: usize) -> u64 {
+        self.oldest() + i as u64
+    }
+
+    /// Action and reward of absolute transition `k`.
+    pub fn action_reward(&self, k: u64) -> ([f32; 2], f32) {
+        let slot = (k % self.capacity as u64) as usize;
+        (self.actions[slot], self.rewards[slot])
+    }
+
+    /// Samples `size` stored transitions uniformly (with replacement) into `batch`. The memory
+    /// must not be empty.
+    pub fn sample(&self, rng: &mut Rng, size: usize, batch: &mut Batch) {
+        assert!(!self.is_empty(), "cannot sample an empty replay");
+        let per_state = self.stack * FRAME_LEN;
+        batch.states.resize(size * per_state, 0.0);
+        batch.next_states.resize(size * per_state, 0.0);
+        batch.actions.clear();
+        batch.rewards.clear();
+        batch.size = size;
+        let len = self.len() as u32;
+        for b in 0..size {
+            let k = self.absolute_index(rng.below(len) as usize);
+            let range = b * per_state..(b + 1) * per_state;
+            self.write_transition(
+                k,
+                &mut batch.states[range.clone()],
+                &mut batch.next_states[range],
+            );
+            let (action, reward) = self.action_reward(k);
+            batch.actions.push(action);
+            batch.rewards.push(reward);
+        }
+    }
+}
+
+impl Replay {
+    /// The stored transitions and the frames they need, for a checkpoint: sizes and counters,
+    /// then the live frames oldest first, then each live transition's action and reward.
+    pub fn to_bytes(&self) -> Vec<u8> {
+        let mut out = Vec::new();
+        for v in [self.capacity as u64, self.stack as u64, self.frames_pushed] {
+            out.extend_from_slice(&v.to_le_bytes());
+        }
+        let first_frame = self.frames_pushed.saturating_sub(self.ring());
+        for index in first_frame..self.frames_pushed {
+            out.extend_from_slice(self.frame(index));
+        }
+        for k in self.oldest()..self.transitions() {
+            let (action, reward) = self.action_reward(k);
+            for v in [action[0], action[1], reward] {
+                out.extend_from_slice(&v.to_le_bytes());
+            }
+        }
+        out
+    }
+
+    /// A replay from [`Replay::to_bytes`], identical to the one written.
+    pub fn from_bytes(bytes: &[u8]) -> Result<Self, String> {
+        let word = |i: usize| -> Result<u64, String> {
+            let b = bytes
+                .get(i * 8..i * 8 + 8)
+                .ok_or("replay: truncated header")?;
+            Ok(u64::from_le_bytes(b.try_into().expect("8 bytes")))
+        };
+        let (capacity, stack, frames_pushed) = (word(0)? as usize, word(1)? as usize, word(2)?);
+        let mut replay = Self::new(capacity, stack).map_err(|e| format!("replay: {e}"))?;
+        let first_frame = frames_pushed.saturating_sub(replay.ring());
+        let frames = (frames_pushed - first_frame) as usize;
+        let transitions = frames_pushed.saturating_sub(1);
+        let oldest = transitions.saturating_sub(capacity as u64);
+        let expected = 24 + frames * FRAME_LEN + (transitions - oldest) as usize * 12;
+        if bytes.len() != expected {
+            return Err(format!(
+                "replay: {} bytes where {expected} were expected",
+                bytes.len()
+            ));
+        }
+        let mut at = 24;
+        replay.frames_pushed = first_frame;
+        for _ in 0..frames {
+            let frame = Frame::from_bytes(&bytes[at..at + FRAME_LEN]).expect("exact length");
+            replay.store_frame(&frame);
+            at += FRAME_LEN;
+        }
+        let float = |at: usize| f32::from_le_bytes(bytes[at..at + 4].try_into().expect("4 bytes"));
+        for k in oldest..transitions {
+            let slot = (k % capacity as u64) as usize;
+            replay.actions[slot] = [float(at), float(at + 4)];
+            replay.rewards[slot] = float(at + 8);
+            at += 12;
+        }
+        Ok(replay)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A frame whose every byte tells its absolute index (mod 256).
+    fn frame(index: u64) -> Frame {
+        Frame::from_bytes(&[(index % 251) as u8; FRAME_LEN]).unwrap()
+    }
+
+    fn filled(capacity: usize, stack: usize, transitions: u64) -> Replay {
+        let mut replay = Replay::new(capacity, stack).unwrap();
+        replay.push_first_frame(&frame(0));
+        for k in 0..transitions {
+            replay.push([k as f32, 0.0], k as f32 * 0.5, &frame(k + 1));
+        }
+        replay
+    }
+
+    #[test]
+    fn every_sampled_stack_is_right_frame_by_frame_across_the_wrap() {
+        let (capacity, n) = (5, 8);
+        for transitions in [1, 3, 5, 6, 13, 40, 41] {
+            let replay = filled(capacity, n, transitions);
+            assert_eq!(replay.len(), (transitions as usize).min(capacity));
+            let mut rng = Rng::new(transitions);
+            let mut batch = Batch::default();
+            replay.sample(&mut rng, 64, &mut batch);
+            for b in 0..batch.size {
+                let k = batch.actions[b][0] as u64;
+                assert!(
+                    k >= transitions.saturating_sub(capacity as u64) && k < transitions,
+                    "transition {k} is not stored"
+                );
+                assert_eq!(
+                    batch.rewards[b],
+                    k as f32 * 0.5,
+                    "reward belongs to its transition"
+                );
+                for age in 0..n {
+                    let expect_s = (k.saturating_sub(age as u64) % 251) as f32 * (1.0 / 255.0);
+                    let expect_next =
+                        ((k + 1).saturating_sub(age as u64) % 251) as f32 * (1.0 / 255.0);
+                    let at = (b * n + age) * FRAME_LEN;
+                    assert_eq!(
+                        batch.states[at], expect_s,
+                        "after {transitions} pushes: s of {k}, age {age}"
+                    );
+                    assert_eq!(batch.states[at + FRAME_LEN - 1], expect_s);
+                    assert_eq!(batch.next_states[at], expect_next, "s' of {k}, age {age}");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn a_replay_survives_its_bytes_exactly() {
+        for transitions in [0, 3, 13] {
+            let replay = filled(5, 3, transitions);
+            let back = Replay::from_bytes(&replay.to_bytes()).unwrap();
+            let (mut a, mut b) = (Batch::default(), Batch::default());
+            if transitions > 0 {
+                replay.sample(&mut Rng::new(1), 16, &mut a);
+                back.sample(&mut Rng::new(1), 16, &mut b);
+                assert_eq!(a, b);
+            }
+            assert_eq!(back.len(), replay.len());
+            assert_eq!(back.transitions(), replay.transitions());
+        }
+        assert!(Replay::from_bytes(&filled(5, 3, 4).to_bytes()[..30]).is_err());
+    }
+
+    #[test]
+    fn oldest_transitions_fall_out() {
+        let replay = filled(4, 2, 10);
+        let stored: Vec<u64> = (0..replay.len())
+            .map(|i| replay.absolute_index(i))
+            .collect();
+        assert_eq!(stored, vec![6, 7, 8, 9]);
+        assert_eq!(replay.action_reward(6), ([6.0, 0.0], 3.0));
+    }
+
+    #[test]
+    fn fifty_thousand_transitions_of_eight_frames_fit_in_a_third_of_a_gigabyte() {
+        let replay = Replay::new(50_000, 8).unwrap();
+        let bytes = replay.allocated_bytes();
+        assert!(bytes <= 300_000_000, "{bytes} bytes");
+        assert!(
+            bytes >= 50_000 * FRAME_LEN,
+            "every frame is really allocated: {bytes}"
+        );
+    }
+
+    #[test]
+    fn bad_sizes_name_their_field() {
+        assert_eq!(Replay::new(1, 8).unwrap_err().field, "replay_capacity");
+        assert_eq!(Replay::new(100, 17).unwrap_err().field, "stack_frames");
+    }
+}

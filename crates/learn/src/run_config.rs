@@ -1,0 +1,211 @@
+//! One run config holds every hyperparameter of a training run, the world, the seed and the
+//! backend (CleanRL's `Args` is the model: nothing hidden in code). It is saved as
+//! `config.json` in the run directory and returned by the API with the run.
+
+use mdrl_core::{ActionConfig, ConfigError, FusionConfig, MemoryConfig, RewardConfig};
+use serde::{Deserialize, Serialize};
+
+use crate::ddpg::DdpgConfig;
+use crate::dqn::DqnConfig;
+
+/// Which agent learns.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Algorithm {
+    /// Discrete actions (Left, Right, Forward) with a deep Q-network.
+    Dqn,
+    /// Continuous actions (turn, gas) with pixel DDPG.
+    Ddpg,
+}
+
+/// Where the tensors live.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum BackendKind {
+    /// burn's pure-Rust CPU backend (the fastest CPU backend here; see docs/DECISIONS.md).
+    Flex,
+}
+
+/// Everything a training run needs.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct RunConfig {
+    /// The preset this config started from, for people reading a run list (`dqn-n8`).
+    pub preset: String,
+    /// The agent.
+    pub algorithm: Algorithm,
+    /// The world trained in: a shipped world's name or a world file.
+    pub world: String,
+    /// Seed of network initialisation, exploration, replay sampling and sensor noise.
+    pub seed: u64,
+    /// Steps to train for (100,000 discrete and 20,000 continuous in the paper).
+    pub steps: u64,
+    /// Where the tensors live.
+    pub backend: BackendKind,
+    /// Short-term memory n and the replay capacity (50,000 discrete, 20,000 continuous).
+    pub memory: MemoryConfig,
+    /// Steps of acting before the first update (1,000).
+    pub learning_starts: u64,
+    /// One update every this many steps (1, as in the paper).
+    pub train_every: u64,
+    /// Steps per metrics record: the reward window of the paper's figures (500 for DQN, 100
+    /// for DDPG).
+    pub metrics_window: u64,
+    /// Steps between checkpoints (5,000).
+    pub checkpoint_every: u64,
+    /// DQN hyperparameters (used when `algorithm` is `dqn`).
+    pub dqn: DqnConfig,
+    /// DDPG hyperparameters (used when `algorithm` is `ddpg`).
+    pub ddpg: DdpgConfig,
+    /// The reward of paper eq. 6.
+    pub reward: RewardConfig,
+    /// How actions become velocity commands.
+    pub actions: ActionConfig,
+    /// Sensor fusion.
+    pub fusion: FusionConfig,
+}
+
+impl Default for RunConfig {
+    fn default() -> Self {
+        Self::preset("dqn-n8").expect("dqn-n8 is a preset")
+    }
+}
+
+/// The names of the paper's presets.
+pub const PRESETS: [&str; 4] = ["dqn-n1", "dqn-n5", "dqn-n8", "ddpg"];
+
+impl RunConfig {
+    /// The paper's experiment `name`: `dqn-n1`, `dqn-n5`, `dqn-n8` (100,000 steps, replay
+    /// 50,000) or `ddpg` (n = 1, 20,000 steps, replay 20,000, window 100).
+    pub fn preset(name: &str) -> Option<Self> {
+        let dqn = |n: usize| Self {
+            preset: name.to_string(),
+            algorithm: Algorithm::Dqn,
+            world: "simple".to_string(),
+            seed: 1,
+            steps: 100_000,
+            backend: BackendKind::Flex,
+            memory: MemoryConfig {
+                stack_frames: n,
+                replay_capacity: 50_000,
+            },
+            learning_starts: 1_000,
+            train_every: 1,
+            metrics_window: 500,
+            checkpoint_every: 5_000,
+            dqn: DqnConfig::default(),
+            ddpg: DdpgConfig::default(),
+            reward: RewardConfig::default(),
+            actions: ActionConfig::default(),
+            fusion: FusionConfig::default(),
+        };
+        match name {
+            "dqn-n1" => Some(dqn(1)),
+            "dqn-n5" => Some(dqn(5)),
+            "dqn-n8" => Some(dqn(8)),
+            "ddpg" => Some(Self {
+                algorithm: Algorithm::Ddpg,
+                steps: 20_000,
+                memory: MemoryConfig {
+                    stack_frames: 1,
+                    replay_capacity: 20_000,
+                },
+                metrics_window: 100,
+                ..dqn(1)
+            }),
+            _ => None,
+        }
+    }
+
+    /// Checks every field; errors carry the dotted path (`memory.stack_frames`).
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        if self.world.trim().is_empty() {
+            return Err(ConfigError::new("world", "must name a world"));
+        }
+        if self.steps == 0 {
+            return Err(ConfigError::new("steps", "must be at least 1"));
+        }
+        self.memory.validate().map_err(|e| e.within("memory"))?;
+        if self.train_every == 0 {
+            return Err(ConfigError::new("train_every", "must be at least 1"));
+        }
+        if self.metrics_window == 0 {
+            return Err(ConfigError::new("metrics_window", "must be at least 1"));
+        }
+        if self.checkpoint_every == 0 {
+            return Err(ConfigError::new("checkpoint_every", "must be at least 1"));
+        }
+        match self.algorithm {
+            Algorithm::Dqn => self.dqn.validate().map_err(|e| e.within("dqn"))?,
+            Algorithm::Ddpg => self.ddpg.validate().map_err(|e| e.within("ddpg"))?,
+        }
+        self.reward.validate().map_err(|e| e.within("reward"))?;
+        self.actions.validate().map_err(|e| e.within("actions"))?;
+        self.fusion.validate().map_err(|e| e.within("fusion"))
+    }
+
+    /// The batch size of the chosen algorithm.
+    pub fn batch_size(&self) -> usize {
+        match self.algorithm {
+            Algorithm::Dqn => self.dqn.batch_size,
+            Algorithm::Ddpg => self.ddpg.batch_size,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn presets_follow_the_paper() {
+        for name in PRESETS {
+            let config = RunConfig::preset(name).unwrap();
+            assert_eq!(config.validate(), Ok(()), "{name}");
+            assert_eq!(config.preset, name);
+        }
+        assert_eq!(RunConfig::preset("dqn-n5").unwrap().memory.stack_frames, 5);
+        let ddpg = RunConfig::preset("ddpg").unwrap();
+        assert_eq!(
+            (ddpg.steps, ddpg.memory.replay_capacity, ddpg.metrics_window),
+            (20_000, 20_000, 100)
+        );
+        assert!(RunConfig::preset("ppo").is_none());
+    }
+
+    #[test]
+    fn configs_from_json_fill_defaults_and_refuse_unknown_fields() {
+        let config: RunConfig =
+            serde_json::from_str(r#"{"steps": 300, "memory": {"stack_frames": 5}}"#).unwrap();
+        assert_eq!(
+            (
+                config.steps,
+                config.memory.stack_frames,
+                config.memory.replay_capacity
+            ),
+            (300, 5, 50_000)
+        );
+        assert!(
+            serde_json::from_str::<RunConfig>(r#"{"step": 300}"#)
+                .unwrap_err()
+                .to_string()
+                .contains("step")
+        );
+        let bad = RunConfig {
+            memory: MemoryConfig {
+                stack_frames: 17,
+                replay_capacity: 10,
+            },
+            ..RunConfig::default()
+        };
+        assert_eq!(bad.validate().unwrap_err().field, "memory.stack_frames");
+        let bad = RunConfig {
+            dqn: DqnConfig {
+                gamma: 1.5,
+                ..DqnConfig::default()
+            },
+            ..RunConfig::default()
+        };
+        assert_eq!(bad.validate().unwrap_err().field, "dqn.gamma");
+    }
+}

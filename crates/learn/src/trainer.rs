@@ -1,0 +1,301 @@
+//! The paper's loop (Algorithm 1) as a step-driven trainer over any [`Body`]: one call to
+//! [`Trainer::step`] senses, fuses, stacks, acts, drives, rewards, stores and learns once. The
+//! same code runs in the command line, on a server thread, on the robot and, acting only, in
+//! the browser. Learning is non-episodic: the body is never reset.
+
+use burn::prelude::Device;
+use mdrl_core::{
+    Action, Body, BodyError, ConfigError, ContinuousAction, DiscreteAction, FRAME_LEN, Frame,
+    FrameStack, Pose, Rng, fusion, reward,
+};
+
+use crate::ddpg::DdpgAgent;
+use crate::dqn::DqnAgent;
+use crate::metrics::{MetricAccumulator, MetricRecord, Snapshot, StepSample};
+use crate::replay::{Batch, Replay};
+use crate::run_config::{Algorithm, RunConfig};
+
+/// RNG streams of a run's seed. The body's noise uses the seed itself.
+const AGENT_STREAM: u64 = 11;
+const INIT_STREAM: u64 = 12;
+
+/// Either agent, behind one loop. (One agent lives per run, so the size of the larger
+/// variant costs nothing worth a box.)
+#[allow(clippy::large_enum_variant)]
+pub enum Agent {
+    /// Discrete actions.
+    Dqn(DqnAgent),
+    /// Continuous actions.
+    Ddpg(DdpgAgent),
+}
+
+/// What the policy computed for the action it chose.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum PolicyOutputs {
+    /// Q values of Left, Right, Forward.
+    Q([f32; 3]),
+    /// The actor's noiseless (turn, gas).
+    Actor(ContinuousAction),
+}
+
+/// What one step did.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StepReport {
+    /// Steps taken, this one included.
+    pub step: u64,
+    /// The action taken.
+    pub action: Action,
+    /// The policy's outputs for it.
+    pub outputs: PolicyOutputs,
+    /// Its reward (paper eq. 6).
+    pub reward: f32,
+    /// Whether its move collided.
+    pub collided: bool,
+    /// The body's pose after it.
+    pub pose: Pose,
+    /// The ranges after it, `[left, centre, right]`.
+    pub ranges: [f32; 3],
+    /// The TD (critic) loss, if the step learned.
+    pub td_loss: Option<f32>,
+    /// The actor loss, if the step learned and the agent is DDPG.
+    pub actor_loss: Option<f32>,
+    /// A metrics record, when the step closed a window.
+    pub record: Option<MetricRecord>,
+}
+
+/// Why a trainer could not start.
+#[derive(Debug, Clone, PartialEq)]
+pub enum TrainError {
+    /// A config field cannot work.
+    Config(ConfigError),
+    /// The body failed.
+    Body(BodyError),
+}
+
+impl core::fmt::Display for TrainError {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        match self {
+            Self::Config(e) => write!(f, "invalid run config: {e}"),
+            Self::Body(e) => write!(f, "body: {e}"),
+        }
+    }
+}
+
+impl std::error::Error for TrainError {}
+
+impl From<BodyError> for TrainError {
+    fn from(e: BodyError) -> Self {
+        Self::Body(e)
+    }
+}
+
+/// A run of the paper's loop over a body.
+pub struct Trainer<B: Body> {
+    pub(crate) config: RunConfig,
+    pub(crate) body: B,
+    pub(crate) agent: Agent,
+    pub(crate) replay: Replay,
+    pub(crate) stack: FrameStack,
+    pub(crate) rng: Rng,
+    pub(crate) step: u64,
+    pub(crate) metrics: MetricAccumulator,
+    pub(crate) distance_m: f64,
+    pub(crate) learning: bool,
+    batch: Batch,
+    state: Vec<f32>,
+    frame: Frame,
+}
+
+impl<B: Body> Trainer<B> {
+    /// A new run: fresh networks seeded from the config, an empty replay, and the first frame
+    /// sensed to fill the short-term memory. `device` is a plain device (flex).
+    pub fn new(config: RunConfig, mut body: B, device: &Device) -> Result<Self, TrainError> {
+        config.validate().map_err(TrainError::Config)?;
+        let n = config.memory.stack_frames;
+        let mut init_rng = Rng::for_stream(config.seed, INIT_STREAM);
+        let agent = match config.algorithm {
+            Algorithm::Dqn => {
+                Agent::Dqn(DqnAgent::new(config.dqn.clone(), n, device, &mut init_rng))
+            }
+            Algorithm::Ddpg => Agent::Ddpg(DdpgAgent::new(
+                config.ddpg.clone(),
+                n,
+                device,
+                &mut init_rng,
+            )),
+        };
+        let mut replay = Replay::new(config.memory.replay_capacity, n)
+            .map_err(|e| TrainError::Config(e.within("memory")))?;
+        let mut stack = FrameStack::new(n).map_err(|e| TrainError::Config(e.within("memory")))?;
+        let sensors = body.sense()?;
+        let frame = fusion::fuse(&sensors, &config.fusion);
+        stack.push(&frame);
+        replay.push_first_frame(&frame);
+        Ok(Self {
+            rng: Rng::for_stream(config.seed, AGENT_STREAM),
+            config,
+            body,
+            agent,
+            replay,
+            stack,
+            step: 0,
+            metrics: MetricAccumulator::default(),
+            distance_m: 0.0,
+            learning: true,
+            batch: Batch::default(),
+            state: vec![0.0; n * FRAME_LEN],
+            frame,
+        })
+    }
+
+    /// The run's config.
+    pub fn config(&self) -> &RunConfig {
+        &self.config
+    }
+
+    /// The body.
+    pub fn body(&self) -> &B {
+        &self.body
+    }
+
+    /// The agent.
+    pub fn agent(&self) -> &Agent {
+        &self.agent
+    }
+
+    /// Mutable access to the agent, to load weights into it.
+    pub fn agent_mut(&mut self) -> &mut Agent {
+        &mut self.agent
+    }
+
+    /// The replay memory.
+    pub fn replay(&self) -> &Replay {
+        &self.replay
+    }
+
+    /// The short-term memory: the current state's frames.
+    pub fn frame_stack(&self) -> &FrameStack {
+        &self.stack
+    }
+
+    /// Steps taken so far.
+    pub fn steps(&self) -> u64 {
+        self.step
+    }
+
+    /// Whether the run has taken all its configured steps.
+    pub fn is_finished(&self) -> bool {
+        self.step >= self.config.steps
+    }
+
+    /// Turns learning on or off (off: the policy only acts, e.g. to evaluate frozen weights).
+    /// Transitions are stored either way, so learning can resume at once.
+    pub fn set_learning(&mut self, learning: bool) {
+        self.learning = learning;
+    }
+
+    /// Exploration at the current step: ε for DQN, the noise σ for DDPG.
+    pub fn exploration(&self) -> f32 {
+        match &self.agent {
+            Agent::Dqn(agent) => agent.config().epsilon(self.step),
+            Agent::Ddpg(agent) => agent.config().noise_sigma,
+        }
+    }
+
+    /// One pass of the paper's loop. `now_s` is the caller's clock in seconds, used only for
+    /// the steps-per-second metric (the crate keeps no clock of its own).
+    pub fn step(&mut self, now_s: f64) -> Result<StepReport, BodyError> {
+        // s_t: the short-term memory already holds the frames up to the last sensing.
+        self.stack.write_normalized(&mut self.state);
+        let exploration = self.exploration();
+        let (action, outputs, stored) = match &self.agent {
+            Agent::Dqn(agent) => {
+                let (a, q) = agent.act(&self.state, exploration, &mut self.rng);
+                (
+                    Action::Discrete(a),
+                    PolicyOutputs::Q(q),
+                    [a.index() as f32, 0.0],
+                )
+            }
+            Agent::Ddpg(agent) => {
+                let (a, clean) = agent.act(&self.state, exploration, &mut self.rng);
+                (
+                    Action::Continuous(a),
+                    PolicyOutputs::Actor(clean),
+                    [a.turn, a.gas],
+                )
+            }
+        };
+        let before = self.body.pose();
+        let collided = self
+            .body
+            .drive(action.to_twist(&self.config.actions))?
+            .collided;
+
+        // s_t+1 and r_t (Algorithm 1, lines 35 to 37).
+        let sensors = self.body.sense()?;
+        fusion::fuse_into(&sensors, &self.config.fusion, &mut self.frame);
+        let reward = reward(sensors.ranges, action, collided, &self.config.reward);
+        self.stack.push(&self.frame);
+        self.replay.push(stored, reward, &self.frame);
+        self.step += 1;
+        let pose = self.body.pose();
+        self.distance_m +=
+            f64::from(((pose.x - before.x).powi(2) + (pose.y - before.y).powi(2)).sqrt());
+
+        // Long-term memory: learn from a sampled batch (lines 38 to 40, or 53 to 58).
+        let (mut td_loss, mut actor_loss) = (None, None);
+        if self.learning
+            && self.step >= self.config.learning_starts
+            && self.step.is_multiple_of(self.config.train_every)
+        {
+            self.replay
+                .sample(&mut self.rng, self.config.batch_size(), &mut self.batch);
+            match &mut self.agent {
+                Agent::Dqn(agent) => td_loss = Some(agent.learn(&mut self.batch)),
+                Agent::Ddpg(agent) => {
+                    let (critic, actor) = agent.learn(&mut self.batch);
+                    (td_loss, actor_loss) = (Some(critic), Some(actor));
+                }
+            }
+        }
+
+        self.metrics.add(
+            StepSample {
+                reward,
+                collided,
+                turned: action.is_turning(),
+                td_loss,
+                actor_loss,
+            },
+            now_s,
+        );
+        let record = (self.step.is_multiple_of(self.config.metrics_window)).then(|| {
+            let snapshot = Snapshot {
+                step: self.step,
+                coverage: self.body.coverage().unwrap_or(0.0),
+                distance_m: self.distance_m as f32,
+                epsilon: self.exploration(),
+                now_s,
+            };
+            self.metrics.finish_window(snapshot)
+        });
+        Ok(StepReport {
+            step: self.step,
+            action,
+            outputs,
+            reward,
+            collided,
+            pose,
+            ranges: sensors.ranges,
+            td_loss,
+            actor_loss,
+            record,
+        })
+    }
+}
+
+/// The greedy discrete action for Q values (re-exported for acting-only users).
+pub fn greedy_action(q: [f32; 3]) -> DiscreteAction {
+    crate::dqn::greedy(q)
+}

@@ -1,0 +1,233 @@
+//! Inference weights: the one compact format the browser, the robot and `mdrl eval` load. A
+//! [`crate::container::Container`] with a JSON header (algorithm, n, provenance) and the
+//! policy network as a burnpack record; DDPG files carry the critic too, so the robot can keep
+//! learning on board (paper section 4.3). Also exported as safetensors for PyTorch.
+
+use burn::module::Module;
+use burn::prelude::Device;
+use burn::store::{ModuleRecord, ModuleSnapshot, SafetensorsStore};
+use burn::tensor::Bytes;
+use mdrl_core::{Action, ConfigError, MAX_STACK_FRAMES};
+use serde::{Deserialize, Serialize};
+
+use crate::container::{Container, ContainerError};
+use crate::ddpg::actor_action;
+use crate::dqn::{greedy, q_values};
+use crate::networks::{Actor, ActorConfig, Critic, CriticConfig, DqnNet, DqnNetConfig};
+use crate::run_config::Algorithm;
+use crate::trainer::{Agent, PolicyOutputs};
+
+/// The first bytes of a weights file.
+pub const WEIGHTS_MAGIC: &[u8; 8] = b"MDRLWTS1";
+/// The header's format version.
+pub const WEIGHTS_FORMAT: u32 = 1;
+
+/// What a weights file says about itself.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct WeightsHeader {
+    /// Format version ([`WEIGHTS_FORMAT`]).
+    pub format: u32,
+    /// Which agent the weights belong to.
+    pub algorithm: Algorithm,
+    /// n, the frames per state the network takes.
+    pub stack_frames: usize,
+    /// Steps trained when exported.
+    pub trained_steps: u64,
+    /// World trained in.
+    pub world: String,
+    /// Seed of the run.
+    pub seed: u64,
+    /// Preset of the run.
+    pub preset: String,
+}
+
+/// Why weights could not be read.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct WeightsError(pub String);
+
+impl core::fmt::Display for WeightsError {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+impl std::error::Error for WeightsError {}
+
+impl From<ContainerError> for WeightsError {
+    fn from(e: ContainerError) -> Self {
+        Self(e.0)
+    }
+}
+
+/// The networks a weights file holds.
+#[allow(clippy::large_enum_variant)] // one per loaded policy
+#[derive(Debug, Clone)]
+pub enum PolicyNet {
+    /// The DQN's online network.
+    Dqn(DqnNet),
+    /// The DDPG actor, and the critic for further learning.
+    Ddpg(Actor, Critic),
+}
+
+/// A policy loaded for acting: greedy for DQN, noiseless for DDPG.
+#[derive(Debug, Clone)]
+pub struct Policy {
+    /// What the file said about itself.
+    pub header: WeightsHeader,
+    /// The networks.
+    pub net: PolicyNet,
+    device: Device,
+}
+
+/// A module's parameters as burnpack bytes.
+pub(crate) fn record_bytes<M: Module>(module: &M) -> Vec<u8> {
+    module
+        .clone()
+        .into_record()
+        .into_bytes()
+        .expect("a module's record serialises")
+        .to_vec()
+}
+
+/// Loads burnpack `bytes` into `blank`, which must have the same structure.
+pub(crate) fn load_module<M: Module>(
+    blank: M,
+    bytes: &[u8],
+    what: &str,
+) -> Result<M, WeightsError> {
+    let record = ModuleRecord::from_bytes(Bytes::from_bytes_vec(bytes.to_vec()))
+        .map_err(|e| WeightsError(format!("{what}: {e}")))?;
+    blank
+        .try_load_record(record)
+        .map_err(|e| WeightsError(format!("{what} does not fit the network: {e}")))
+}
+
+impl Policy {
+    /// The current policy of a training agent.
+    pub fn from_agent(agent: &Agent, header: WeightsHeader, device: &Device) -> Self {
+        let net = match agent {
+            Agent::Dqn(a) => PolicyNet::Dqn(a.online().valid()),
+            Agent::Ddpg(a) => PolicyNet::Ddpg(a.actor().valid(), a.critic().valid()),
+        };
+        Self {
+            header,
+            net,
+            device: device.clone(),
+        }
+    }
+
+    /// Reads a weights file's bytes onto `device`.
+    pub fn from_bytes(bytes: &[u8], device: &Device) -> Result<Self, WeightsError> {
+        let container = Container::from_bytes(bytes, WEIGHTS_MAGIC)?;
+        let header: WeightsHeader = serde_json::from_slice(container.get("header")?)
+            .map_err(|e| WeightsError(format!("header: {e}")))?;
+        if header.format != WEIGHTS_FORMAT {
+            return Err(WeightsError(format!(
+                "weights format {} is not the supported {WEIGHTS_FORMAT}",
+                header.format
+            )));
+        }
+        if !(1..=MAX_STACK_FRAMES).contains(&header.stack_frames) {
+            return Err(WeightsError(format!(
+                "header: stack_frames {} is outside 1 to {MAX_STACK_FRAMES}",
+                header.stack_frames
+            )));
+        }
+        let n = header.stack_frames;
+        let net = match header.algorithm {
+            Algorithm::Dqn => PolicyNet::Dqn(load_module(
+                DqnNetConfig::new(n).init(device),
+                container.get("policy")?,
+                "policy",
+            )?),
+            Algorithm::Ddpg => PolicyNet::Ddpg(
+                load_module(
+                    ActorConfig::new().with_stack_frames(n).init(device),
+                    container.get("policy")?,
+                    "policy",
+                )?,
+                load_module(
+                    CriticConfig::new().with_stack_frames(n).init(device),
+                    container.get("critic")?,
+                    "critic",
+                )?,
+            ),
+        };
+        Ok(Self {
+            header,
+            net,
+            device: device.clone(),
+        })
+    }
+
+    /// The weights file's bytes.
+    pub fn to_bytes(&self) -> Vec<u8> {
+        let mut container = Container::new();
+        container.put(
+            "header",
+            serde_json::to_vec_pretty(&self.header).expect("header serialises"),
+        );
+        match &self.net {
+            PolicyNet::Dqn(net) => container.put("policy", record_bytes(net)),
+            PolicyNet::Ddpg(actor, critic) => {
+                container.put("policy", record_bytes(actor));
+                container.put("critic", record_bytes(critic));
+            }
+        }
+        container.to_bytes(WEIGHTS_MAGIC)
+    }
+
+    /// The policy network as safetensors, readable from PyTorch (`safetensors.torch.load`).
+    pub fn to_safetensors(&self) -> Result<Vec<u8>, WeightsError> {
+        let mut store = SafetensorsStore::from_bytes(None);
+        let result = match &self.net {
+            PolicyNet::Dqn(net) => net.save_into(&mut store),
+            PolicyNet::Ddpg(actor, _) => actor.save_into(&mut store),
+        };
+        result.map_err(|e| WeightsError(format!("safetensors export: {e}")))?;
+        store
+            .get_bytes()
+            .map_err(|e| WeightsError(format!("safetensors export: {e}")))
+    }
+
+    /// n, frames per state.
+    pub fn stack_frames(&self) -> usize {
+        self.header.stack_frames
+    }
+
+    /// The action for a state (`[n, 60, 80]` floats): greedy (DQN) or noiseless (DDPG).
+    pub fn act(&self, state: &[f32]) -> (Action, PolicyOutputs) {
+        match &self.net {
+            PolicyNet::Dqn(net) => {
+                let q = q_values(net, state, self.header.stack_frames, &self.device);
+                (Action::Discrete(greedy(q)), PolicyOutputs::Q(q))
+            }
+            PolicyNet::Ddpg(actor, _) => {
+                let a = actor_action(actor, state, self.header.stack_frames, &self.device);
+                (Action::Continuous(a), PolicyOutputs::Actor(a))
+            }
+        }
+    }
+}
+
+impl Agent {
+    /// Starts the agent from trained weights: networks and targets become the policy's, the
+    /// optimisers start afresh (what adapting to a new world or to the real robot starts from).
+    pub fn load_policy(&mut self, policy: &Policy) -> Result<(), ConfigError> {
+        match (self, &policy.net) {
+            (Agent::Dqn(agent), PolicyNet::Dqn(net)) => {
+                agent.start_from(net.clone());
+                Ok(())
+            }
+            (Agent::Ddpg(agent), PolicyNet::Ddpg(actor, critic)) => {
+                agent.start_from(actor.clone(), critic.clone());
+                Ok(())
+            }
+            _ => Err(ConfigError::new(
+                "algorithm",
+                "the weights are of the other algorithm",
+            )),
+        }
+    }
+}

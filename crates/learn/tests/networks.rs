@@ -1,0 +1,161 @@
+//! The networks' shapes, a DQN update moving Q toward its target, and soft target updates.
+
+use burn::module::{Module, ModuleVisitor, Param};
+use burn::prelude::*;
+use mdrl_core::{FRAME_LEN, Rng};
+use mdrl_learn::networks::{ActorConfig, CriticConfig, DqnNetConfig};
+use mdrl_learn::soft_update::soft_update;
+use mdrl_learn::{Batch, DqnAgent, DqnConfig, cpu_device};
+
+fn input(batch: usize, n: usize, device: &Device) -> Tensor<4> {
+    let mut rng = Rng::new(n as u64);
+    let values: Vec<f32> = (0..batch * n * FRAME_LEN).map(|_| rng.next_f32()).collect();
+    Tensor::from_data(TensorData::new(values, [batch, n, 60, 80]), device)
+}
+
+#[test]
+fn dqn_outputs_three_q_values_for_any_memory_size() {
+    let device = cpu_device();
+    for n in [1, 5, 8, 16] {
+        let net = DqnNetConfig::new(n).init(&device);
+        assert_eq!(net.forward(input(2, n, &device)).dims(), [2, 3], "n = {n}");
+    }
+}
+
+#[test]
+fn actor_actions_are_in_range_and_critic_scores_one_value() {
+    let device = cpu_device();
+    let actor = ActorConfig::new().init(&device);
+    let actions = actor.forward(input(4, 1, &device));
+    assert_eq!(actions.dims(), [4, 2]);
+    let values: Vec<f32> = actions.clone().into_data().try_into_vec().unwrap();
+    for pair in values.chunks(2) {
+        assert!(
+            (-1.0..=1.0).contains(&pair[0]),
+            "turn through tanh: {}",
+            pair[0]
+        );
+        assert!(
+            (0.0..=1.0).contains(&pair[1]),
+            "gas through sigmoid: {}",
+            pair[1]
+        );
+    }
+    let critic = CriticConfig::new().with_stack_frames(5).init(&device);
+    let q = critic.forward(input(4, 5, &device), actions);
+    assert_eq!(q.dims(), [4, 1]);
+}
+
+/// All parameters of a module, flattened, in visiting order.
+fn parameters<M: Module>(module: &M) -> Vec<f32> {
+    struct Collect(Vec<f32>);
+    impl ModuleVisitor for Collect {
+        fn visit_float<const D: usize>(&mut self, param: &Param<Tensor<D>>) {
+            self.0
+                .extend(param.val().into_data().try_into_vec::<f32>().unwrap());
+        }
+    }
+    let mut collect = Collect(Vec::new());
+    module.visit(&mut collect);
+    collect.0
+}
+
+#[test]
+fn soft_update_with_tau_one_copies_and_with_tau_zero_keeps() {
+    let device = cpu_device();
+    let online = DqnNetConfig::new(2).init(&device);
+    let target = DqnNetConfig::new(2).init(&device);
+    let (p_online, p_target) = (parameters(&online), parameters(&target));
+    assert_ne!(p_online, p_target, "two initialisations differ");
+    assert_eq!(
+        parameters(&soft_update(target.clone(), &online, 1.0)),
+        p_online
+    );
+    assert_eq!(
+        parameters(&soft_update(target.clone(), &online, 0.0)),
+        p_target
+    );
+    let half = parameters(&soft_update(target, &online, 0.5));
+    for ((h, o), t) in half.iter().zip(&p_online).zip(&p_target) {
+        assert!((h - 0.5 * (o + t)).abs() < 1e-6);
+    }
+}
+
+#[test]
+fn a_dqn_update_moves_q_toward_its_target() {
+    let device = cpu_device();
+    let n = 2;
+    let config = DqnConfig {
+        batch_size: 4,
+        gamma: 0.0,
+        learning_rate: 1e-3,
+        ..DqnConfig::default()
+    };
+    let mut agent = DqnAgent::new(config, n, &device, &mut Rng::new(1));
+    let states: Vec<f32> = {
+        let mut rng = Rng::new(5);
+        (0..4 * n * FRAME_LEN).map(|_| rng.next_f32()).collect()
+    };
+    // With γ = 0 the target of each transition is its reward: 5.
+    let batch = Batch {
+        states: states.clone(),
+        next_states: states.clone(),
+        actions: vec![[0.0, 0.0], [1.0, 0.0], [2.0, 0.0], [2.0, 0.0]],
+        rewards: vec![5.0; 4],
+        size: 4,
+    };
+    let q_taken = |agent: &DqnAgent| -> Vec<f32> {
+        (0..4)
+            .map(|b| {
+                agent.q_values(&states[b * n * FRAME_LEN..(b + 1) * n * FRAME_LEN])
+                    [batch.actions[b][0] as usize]
+            })
+            .collect()
+    };
+    let error = |q: &[f32]| q.iter().map(|v| (v - 5.0).powi(2)).sum::<f32>();
+    let before = error(&q_taken(&agent));
+    let mut first_loss = None;
+    for _ in 0..5 {
+        let loss = agent.learn(&mut batch.clone());
+        first_loss.get_or_insert(loss);
+    }
+    let after = error(&q_taken(&agent));
+    assert!(
+        after < before,
+        "squared TD error must fall: {before} → {after}"
+    );
+    assert!(
+        (first_loss.unwrap() - before / 4.0).abs() < 1e-3 * before.max(1.0),
+        "loss is the mean squared TD error"
+    );
+}
+
+#[test]
+fn a_ddpg_update_changes_both_actor_and_critic() {
+    let device = cpu_device();
+    let config = mdrl_learn::DdpgConfig {
+        batch_size: 4,
+        ..mdrl_learn::DdpgConfig::default()
+    };
+    let mut agent = mdrl_learn::DdpgAgent::new(config, 1, &device, &mut Rng::new(2));
+    let (actor_before, critic_before) = (parameters(agent.actor()), parameters(agent.critic()));
+    let states: Vec<f32> = {
+        let mut rng = Rng::new(6);
+        (0..4 * FRAME_LEN).map(|_| rng.next_f32()).collect()
+    };
+    let mut batch = Batch {
+        states: states.clone(),
+        next_states: states,
+        actions: vec![[0.5, 0.5]; 4],
+        rewards: vec![1.0; 4],
+        size: 4,
+    };
+    let (critic_loss, actor_loss) = agent.learn(&mut batch);
+    assert!(critic_loss.is_finite() && actor_loss.is_finite());
+    assert_ne!(
+        parameters(agent.actor()),
+        actor_before,
+        "the critic's gradient reaches the actor through the action"
+    );
+    assert_ne!(parameters(agent.critic()), critic_before);
+}

@@ -1,0 +1,142 @@
+//! The trainer over the simulator: smoke runs of both agents in every shipped world, and a
+//! checkpoint that continues a run exactly.
+
+use mdrl_core::Body;
+use mdrl_learn::{Algorithm, RunConfig, Trainer, cpu_device};
+use mdrl_sim::{SimBody, SimConfig, shipped};
+
+fn small(preset: &str, world: &str) -> RunConfig {
+    let mut config = RunConfig::preset(preset).unwrap();
+    config.world = world.to_string();
+    config.steps = 120;
+    config.learning_starts = 40;
+    config.metrics_window = 40;
+    config.memory.replay_capacity = 500;
+    config.dqn.batch_size = 4;
+    config.ddpg.batch_size = 4;
+    config
+}
+
+fn body(world: &str, seed: u64) -> SimBody {
+    SimBody::new(
+        shipped::world(world).unwrap().unwrap(),
+        SimConfig::default(),
+        seed,
+    )
+    .unwrap()
+}
+
+#[test]
+fn both_agents_train_a_few_steps_in_every_world() {
+    let device = cpu_device();
+    for world in shipped::names() {
+        for preset in ["dqn-n5", "ddpg"] {
+            let config = small(preset, world);
+            let mut trainer = Trainer::new(config.clone(), body(world, 3), &device).unwrap();
+            let mut records = Vec::new();
+            let mut losses = 0;
+            while !trainer.is_finished() {
+                let report = trainer.step(0.0).unwrap();
+                losses += usize::from(report.td_loss.is_some());
+                if let Some(loss) = report.td_loss {
+                    assert!(loss.is_finite(), "{preset} in {world}: loss {loss}");
+                }
+                assert_eq!(
+                    report.actor_loss.is_some(),
+                    config.algorithm == Algorithm::Ddpg && report.td_loss.is_some()
+                );
+                records.extend(report.record);
+            }
+            assert_eq!(trainer.steps(), 120);
+            assert_eq!(
+                losses,
+                120 - 39,
+                "{preset}: one update per step from step 40"
+            );
+            let steps: Vec<u64> = records.iter().map(|r| r.step).collect();
+            assert_eq!(steps, vec![40, 80, 120]);
+            assert!(
+                records
+                    .iter()
+                    .all(|r| r.coverage > 0.0 && r.reward_window.is_finite())
+            );
+            assert_eq!(trainer.replay().len(), 120);
+        }
+    }
+}
+
+#[test]
+fn a_resumed_run_continues_exactly_like_an_uninterrupted_one() {
+    let device = cpu_device();
+    let mut config = small("dqn-n8", "simple");
+    config.steps = 300;
+    config.learning_starts = 50;
+    config.metrics_window = 50;
+
+    let mut straight = Trainer::new(config.clone(), body("simple", 9), &device).unwrap();
+    let mut straight_records = Vec::new();
+    while !straight.is_finished() {
+        straight_records.extend(straight.step(0.0).unwrap().record);
+    }
+
+    let mut first = Trainer::new(config.clone(), body("simple", 9), &device).unwrap();
+    let mut records = Vec::new();
+    for _ in 0..150 {
+        records.extend(first.step(0.0).unwrap().record);
+    }
+    let checkpoint = first.checkpoint();
+    drop(first);
+    let mut resumed = Trainer::resume(&checkpoint, body("simple", 12345), &device).unwrap();
+    assert_eq!(resumed.steps(), 150);
+    while !resumed.is_finished() {
+        records.extend(resumed.step(0.0).unwrap().record);
+    }
+
+    assert_eq!(resumed.steps(), straight.steps());
+    assert_eq!(
+        resumed.body().pose(),
+        straight.body().pose(),
+        "the same path"
+    );
+    assert_eq!(resumed.exploration(), straight.exploration());
+    assert_eq!(
+        resumed.replay().to_bytes(),
+        straight.replay().to_bytes(),
+        "the same replay contents"
+    );
+    assert_eq!(resumed.frame_stack(), straight.frame_stack());
+    let steps: Vec<u64> = records.iter().map(|r| r.step).collect();
+    assert_eq!(
+        steps,
+        (1..=6).map(|i| i * 50).collect::<Vec<u64>>(),
+        "no record missing or repeated"
+    );
+    for (a, b) in records.iter().zip(&straight_records) {
+        assert_eq!(a.reward_window, b.reward_window);
+        assert!(
+            (a.td_loss.unwrap_or(0.0) - b.td_loss.unwrap_or(0.0)).abs() < 1e-4,
+            "{a:?} vs {b:?}"
+        );
+    }
+    let weights = |t: &Trainer<SimBody>| {
+        let policy = mdrl_learn::Policy::from_agent(t.agent(), header(), &device);
+        policy.act(&vec![0.5; 8 * 4800]).1
+    };
+    assert_eq!(
+        weights(&resumed),
+        weights(&straight),
+        "the same network outputs"
+    );
+}
+
+fn header() -> mdrl_learn::WeightsHeader {
+    mdrl_learn::WeightsHeader {
+        format: 1,
+        algorithm: Algorithm::Dqn,
+        stack_frames: 8,
+        trained_steps: 0,
+        world: "simple".into(),
+        seed: 0,
+        preset: "dqn-n8".into(),
+    }
+}
