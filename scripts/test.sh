@@ -38,6 +38,9 @@ cargo test --workspace
 
 step "wasm build of the shared core"
 cargo build --target wasm32-unknown-unknown -p mdrl-core -p mdrl-sim
+# mdrl-learn (burn) is type-checked for wasm rather than built: the same errors surface, and a
+# full wasm build of burn with optimised dependencies would add about seven minutes.
+cargo check --target wasm32-unknown-unknown -p mdrl-learn
 
 step "wasm tests (node): the golden digest must match the native one"
 cargo test --target wasm32-unknown-unknown -p mdrl-sim --test golden_digest

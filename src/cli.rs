@@ -1,5 +1,6 @@
 //! The command-line grammar. Bad arguments are reported as one line naming the argument.
 
+use std::path::PathBuf;
 use std::process::ExitCode;
 
 use clap::error::ErrorKind;
@@ -23,6 +24,74 @@ pub enum Command {
     Sense(SenseArgs),
     /// Drive a simple policy in a world and report speed, collisions, coverage and reward.
     Sim(SimArgs),
+    /// Train an agent (DQN or DDPG) in a world, into a run directory with checkpoints.
+    Train(TrainArgs),
+    /// Run trained weights in a world, frozen or still learning, and report exploration.
+    Eval(EvalArgs),
+}
+
+#[derive(Debug, clap::Args)]
+pub struct TrainArgs {
+    /// One of the paper's presets: dqn-n1, dqn-n5, dqn-n8 (the default), ddpg.
+    #[arg(long, conflicts_with = "config", value_parser = parse_preset)]
+    pub preset: Option<String>,
+    /// A run config file (JSON; every field optional, unknown fields refused).
+    #[arg(long)]
+    pub config: Option<PathBuf>,
+    /// Override the config's world: a shipped world's name or a world file.
+    #[arg(long)]
+    pub world: Option<String>,
+    /// Override the config's step budget (with --resume: extend a run to this many steps).
+    #[arg(long, allow_negative_numbers = true, value_parser = clap::value_parser!(u64).range(1..))]
+    pub steps: Option<u64>,
+    /// Override the config's seed.
+    #[arg(long, allow_negative_numbers = true)]
+    pub seed: Option<u64>,
+    /// Override the steps between checkpoints.
+    #[arg(long, allow_negative_numbers = true, value_parser = clap::value_parser!(u64).range(1..))]
+    pub checkpoint_every: Option<u64>,
+    /// Folder in which the run's directory is made.
+    #[arg(long, default_value = "runs")]
+    pub out: PathBuf,
+    /// Continue the run in this directory from its last checkpoint.
+    #[arg(long, conflicts_with_all = ["preset", "config", "world", "seed", "checkpoint_every"])]
+    pub resume: Option<PathBuf>,
+    /// No progress line.
+    #[arg(long)]
+    pub quiet: bool,
+}
+
+#[derive(Debug, clap::Args)]
+pub struct EvalArgs {
+    /// A weights file (`weights.mdrl` of a run, or a shipped model).
+    #[arg(long)]
+    pub weights: PathBuf,
+    /// A shipped world's name, or the path of a world file.
+    #[arg(long, default_value = "complex")]
+    pub world: String,
+    /// Control steps to run.
+    #[arg(long, default_value_t = 5000, allow_negative_numbers = true, value_parser = clap::value_parser!(u64).range(1..))]
+    pub steps: u64,
+    /// Keep learning while running (online adaptation to the new world).
+    #[arg(long)]
+    pub learn: bool,
+    /// Exploration: ε for DQN, noise σ for DDPG (default 0 frozen; 0.1 or 0.2 learning).
+    #[arg(long, allow_negative_numbers = true)]
+    pub epsilon: Option<f32>,
+    /// Seed of the sensor noise and the exploration.
+    #[arg(long, default_value_t = 0, allow_negative_numbers = true)]
+    pub seed: u64,
+}
+
+fn parse_preset(text: &str) -> Result<String, String> {
+    if mdrl_learn::PRESETS.contains(&text) {
+        Ok(text.to_string())
+    } else {
+        Err(format!(
+            "expected one of {}",
+            mdrl_learn::PRESETS.join(", ")
+        ))
+    }
 }
 
 #[derive(Debug, clap::Args)]

@@ -2,6 +2,7 @@
 
 mod cli;
 mod commands;
+mod run_name;
 mod world_arg;
 
 use std::process::ExitCode;
@@ -19,6 +20,8 @@ fn main() -> ExitCode {
         Command::Worlds(args) => commands::worlds::run(args),
         Command::Sense(args) => commands::sense::run(args),
         Command::Sim(args) => commands::sim::run(args),
+        Command::Train(args) => commands::train::run(args),
+        Command::Eval(args) => commands::eval::run(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -188,6 +188,12 @@ impl<B: Body> Trainer<B> {
         self.step >= self.config.steps
     }
 
+    /// Sets how many steps the run takes in all (to continue a finished run further; the
+    /// paper's agent learns for ever).
+    pub fn set_step_budget(&mut self, steps: u64) {
+        self.config.steps = steps;
+    }
+
     /// Turns learning on or off (off: the policy only acts, e.g. to evaluate frozen weights).
     /// Transitions are stored either way, so learning can resume at once.
     pub fn set_learning(&mut self, learning: bool) {

@@ -1,0 +1,140 @@
+//! The weights format round-trips exactly, is refused clearly when damaged, exports as
+//! safetensors, and a trained policy loaded into a fresh agent acts the same.
+
+use mdrl_core::{FRAME_LEN, Rng};
+use mdrl_learn::trainer::Agent;
+use mdrl_learn::{
+    Algorithm, DdpgAgent, DdpgConfig, DqnAgent, DqnConfig, Policy, PolicyOutputs, WeightsHeader,
+    cpu_device,
+};
+
+fn header(algorithm: Algorithm, n: usize) -> WeightsHeader {
+    WeightsHeader {
+        format: 1,
+        algorithm,
+        stack_frames: n,
+        trained_steps: 42,
+        world: "simple".into(),
+        seed: 3,
+        preset: "test".into(),
+    }
+}
+
+fn state(n: usize) -> Vec<f32> {
+    let mut rng = Rng::new(4);
+    (0..n * FRAME_LEN).map(|_| rng.next_f32()).collect()
+}
+
+#[test]
+fn dqn_weights_round_trip_exactly() {
+    let device = cpu_device();
+    let agent = Agent::Dqn(DqnAgent::new(
+        DqnConfig::default(),
+        5,
+        &device,
+        &mut Rng::new(1),
+    ));
+    let policy = Policy::from_agent(&agent, header(Algorithm::Dqn, 5), &device);
+    let bytes = policy.to_bytes();
+    assert!(bytes.len() < 8_000_000, "compact: {} bytes", bytes.len());
+    let loaded = Policy::from_bytes(&bytes, &device).unwrap();
+    assert_eq!(loaded.header, policy.header);
+    assert_eq!(loaded.act(&state(5)), policy.act(&state(5)));
+    let PolicyOutputs::Q(q) = loaded.act(&state(5)).1 else {
+        panic!("a DQN gives Q values")
+    };
+    assert!(q.iter().all(|v| v.is_finite()));
+}
+
+#[test]
+fn ddpg_weights_carry_the_critic_and_load_into_an_agent() {
+    let device = cpu_device();
+    let agent = Agent::Ddpg(DdpgAgent::new(
+        DdpgConfig::default(),
+        1,
+        &device,
+        &mut Rng::new(2),
+    ));
+    let policy = Policy::from_agent(&agent, header(Algorithm::Ddpg, 1), &device);
+    let loaded = Policy::from_bytes(&policy.to_bytes(), &device).unwrap();
+    assert_eq!(loaded.act(&state(1)), policy.act(&state(1)));
+
+    let mut fresh = Agent::Ddpg(DdpgAgent::new(
+        DdpgConfig::default(),
+        1,
+        &device,
+        &mut Rng::new(99),
+    ));
+    fresh.load_policy(&loaded).unwrap();
+    let Agent::Ddpg(fresh) = fresh else {
+        unreachable!()
+    };
+    let PolicyOutputs::Actor(expected) = policy.act(&state(1)).1 else {
+        panic!()
+    };
+    assert_eq!(
+        fresh.policy(&state(1)),
+        expected,
+        "the agent now acts as the loaded policy"
+    );
+
+    let mut dqn = Agent::Dqn(DqnAgent::new(
+        DqnConfig::default(),
+        1,
+        &device,
+        &mut Rng::new(1),
+    ));
+    assert_eq!(dqn.load_policy(&loaded).unwrap_err().field, "algorithm");
+}
+
+#[test]
+fn damaged_or_stale_weights_are_refused_with_a_reason() {
+    let device = cpu_device();
+    let agent = Agent::Dqn(DqnAgent::new(
+        DqnConfig::default(),
+        2,
+        &device,
+        &mut Rng::new(1),
+    ));
+    let bytes = Policy::from_agent(&agent, header(Algorithm::Dqn, 2), &device).to_bytes();
+    assert!(
+        Policy::from_bytes(&bytes[..bytes.len() / 2], &device)
+            .unwrap_err()
+            .0
+            .contains("truncated")
+    );
+    assert!(Policy::from_bytes(b"not weights at all", &device).is_err());
+    // A header that claims another network shape than the tensors have: a stale file.
+    let text =
+        String::from_utf8_lossy(&bytes).replace("\"stack_frames\": 2", "\"stack_frames\": 3");
+    let stale = Policy::from_bytes(text.as_bytes(), &device);
+    assert!(stale.is_err(), "n = 3 does not fit tensors made for n = 2");
+}
+
+#[test]
+fn safetensors_export_names_every_layer() {
+    let device = cpu_device();
+    let agent = Agent::Dqn(DqnAgent::new(
+        DqnConfig::default(),
+        8,
+        &device,
+        &mut Rng::new(1),
+    ));
+    let bytes = Policy::from_agent(&agent, header(Algorithm::Dqn, 8), &device)
+        .to_safetensors()
+        .unwrap();
+    let header_len = u64::from_le_bytes(bytes[..8].try_into().unwrap()) as usize;
+    let header: serde_json::Value = serde_json::from_slice(&bytes[8..8 + header_len]).unwrap();
+    for name in [
+        "trunk.conv1.weight",
+        "trunk.conv3.bias",
+        "fc1.weight",
+        "out.bias",
+    ] {
+        assert!(header.get(name).is_some(), "{name} missing from {header}");
+    }
+    assert_eq!(
+        header["trunk.conv1.weight"]["shape"],
+        serde_json::json!([32, 8, 8, 8])
+    );
+}

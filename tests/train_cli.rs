@@ -1,0 +1,214 @@
+//! `mdrl train` and `mdrl eval` end to end: a run directory with its files, a resumed run whose
+//! metrics equal an uninterrupted one's, evaluation of the weights, and clear errors.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn mdrl(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_mdrl"))
+        .args(args)
+        .output()
+        .expect("the mdrl binary runs")
+}
+
+fn ok(args: &[&str]) -> String {
+    let output = mdrl(args);
+    assert!(
+        output.status.success(),
+        "{args:?} failed: {}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    String::from_utf8_lossy(&output.stdout).into_owned()
+}
+
+fn refused(args: &[&str]) -> String {
+    let output = mdrl(args);
+    let stderr = String::from_utf8_lossy(&output.stderr).into_owned();
+    assert_eq!(output.status.code(), Some(2), "{args:?}: {stderr}");
+    assert!(!stderr.contains("panicked"), "{args:?} panicked: {stderr}");
+    stderr.lines().last().unwrap_or_default().to_string()
+}
+
+struct TempDir(PathBuf);
+
+impl TempDir {
+    fn new(name: &str) -> Self {
+        let path = std::env::temp_dir().join(format!("mdrl-{name}-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&path);
+        std::fs::create_dir_all(&path).unwrap();
+        Self(path)
+    }
+}
+
+impl Drop for TempDir {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.0);
+    }
+}
+
+/// A small DQN config: learning after 40 steps, batches of 4, records every 40 steps.
+fn write_config(dir: &Path, steps: u64) -> PathBuf {
+    let path = dir.join(format!("run-{steps}.json"));
+    let config = format!(
+        r#"{{"preset": "test", "steps": {steps}, "learning_starts": 40, "metrics_window": 40, "checkpoint_every": 60,
+            "memory": {{"stack_frames": 4, "replay_capacity": 500}}, "dqn": {{"batch_size": 4}}}}"#
+    );
+    std::fs::write(&path, config).unwrap();
+    path
+}
+
+fn only_run(out: &Path) -> PathBuf {
+    let runs: Vec<PathBuf> = std::fs::read_dir(out)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.is_dir())
+        .collect();
+    assert_eq!(runs.len(), 1, "{runs:?}");
+    runs.into_iter().next().unwrap()
+}
+
+fn metrics(run: &Path) -> Vec<serde_json::Value> {
+    std::fs::read_to_string(run.join("metrics.jsonl"))
+        .unwrap()
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect()
+}
+
+#[test]
+fn a_run_resumed_from_its_checkpoint_records_what_an_uninterrupted_run_records() {
+    let tmp = TempDir::new("train");
+    let (straight_out, split_out) = (tmp.0.join("straight"), tmp.0.join("split"));
+    let long = write_config(&tmp.0, 120);
+    ok(&[
+        "train",
+        "--config",
+        long.to_str().unwrap(),
+        "--out",
+        straight_out.to_str().unwrap(),
+        "--quiet",
+    ]);
+    let straight = only_run(&straight_out);
+    for file in [
+        "config.json",
+        "metrics.jsonl",
+        "checkpoint.bin",
+        "weights.mdrl",
+        "weights.safetensors",
+    ] {
+        assert!(straight.join(file).is_file(), "{file} missing");
+    }
+    let name = straight.file_name().unwrap().to_str().unwrap();
+    assert!(name.starts_with("simple__dqn__n4__1__"), "{name}");
+
+    let short = write_config(&tmp.0, 60);
+    ok(&[
+        "train",
+        "--config",
+        short.to_str().unwrap(),
+        "--out",
+        split_out.to_str().unwrap(),
+        "--quiet",
+    ]);
+    let split = only_run(&split_out);
+    assert_eq!(metrics(&split).len(), 1, "one window by step 60");
+    ok(&[
+        "train",
+        "--resume",
+        split.to_str().unwrap(),
+        "--steps",
+        "120",
+        "--quiet",
+    ]);
+
+    let (a, b) = (metrics(&straight), metrics(&split));
+    let steps: Vec<u64> = b.iter().map(|r| r["step"].as_u64().unwrap()).collect();
+    assert_eq!(steps, [40, 80, 120], "each window once");
+    for (x, y) in a.iter().zip(&b) {
+        for name in [
+            "charts/reward_window",
+            "charts/coverage",
+            "charts/collisions_per_1k",
+            "charts/epsilon",
+        ] {
+            assert_eq!(x[name], y[name], "{name} at step {}", x["step"]);
+        }
+        let (lx, ly) = (
+            x["losses/td_loss"].as_f64().unwrap_or(0.0),
+            y["losses/td_loss"].as_f64().unwrap_or(0.0),
+        );
+        assert!((lx - ly).abs() < 1e-4, "td loss {lx} vs {ly}");
+    }
+
+    let weights = split.join("weights.mdrl");
+    let report = ok(&[
+        "eval",
+        "--weights",
+        weights.to_str().unwrap(),
+        "--world",
+        "complex",
+        "--steps",
+        "50",
+    ]);
+    assert!(
+        report.contains("coverage") && report.contains("frozen"),
+        "{report}"
+    );
+    let report = ok(&[
+        "eval",
+        "--weights",
+        weights.to_str().unwrap(),
+        "--world",
+        "lab",
+        "--steps",
+        "20",
+        "--learn",
+    ]);
+    assert!(report.contains("still learning"), "{report}");
+
+    assert!(
+        refused(&[
+            "train",
+            "--resume",
+            split.to_str().unwrap(),
+            "--steps",
+            "100"
+        ])
+        .contains("--steps")
+    );
+}
+
+#[test]
+fn bad_training_input_gets_one_line_naming_it() {
+    let tmp = TempDir::new("train-bad");
+    assert!(refused(&["train", "--preset", "ppo"]).contains("--preset"));
+    let unknown = tmp.0.join("unknown.json");
+    std::fs::write(&unknown, r#"{"memory": {"stack_frame": 4}}"#).unwrap();
+    let line = refused(&["train", "--config", unknown.to_str().unwrap()]);
+    assert!(
+        line.contains("--config") && line.contains("memory") && line.contains("stack_frame"),
+        "{line}"
+    );
+    let out_of_range = tmp.0.join("range.json");
+    std::fs::write(&out_of_range, r#"{"memory": {"stack_frames": 17}}"#).unwrap();
+    assert!(
+        refused(&["train", "--config", out_of_range.to_str().unwrap()])
+            .contains("memory.stack_frames")
+    );
+    assert!(refused(&["train", "--config", "/nonexistent.json"]).contains("--config"));
+    assert!(refused(&["train", "--resume", tmp.0.to_str().unwrap()]).contains("--resume"));
+    assert!(refused(&["train", "--steps", "0"]).contains("--steps"));
+    assert!(
+        refused(&[
+            "train",
+            "--world",
+            "atlantis",
+            "--out",
+            tmp.0.to_str().unwrap()
+        ])
+        .contains("--world")
+    );
+    let garbage = tmp.0.join("garbage.mdrl");
+    std::fs::write(&garbage, b"garbage").unwrap();
+    assert!(refused(&["eval", "--weights", garbage.to_str().unwrap()]).contains("--weights"));
+}
