@@ -23,6 +23,10 @@ fi
 if ! command -v node >/dev/null; then
   apt-get update && apt-get install -y nodejs
 fi
+# `mdrl plot` lays out its text with a TrueType font found at run time.
+if [ ! -f /usr/share/fonts/truetype/dejavu/DejaVuSans.ttf ] && [ -z "${MDRL_FONT:-}" ]; then
+  apt-get update && apt-get install -y fonts-dejavu-core
+fi
 
 step "format"
 cargo fmt --all -- --check

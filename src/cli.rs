@@ -28,6 +28,18 @@ pub enum Command {
     Train(TrainArgs),
     /// Run trained weights in a world, frozen or still learning, and report exploration.
     Eval(EvalArgs),
+    /// Draw reward windows, coverage and collisions of one or several runs (SVG and PNG).
+    Plot(PlotArgs),
+}
+
+#[derive(Debug, clap::Args)]
+pub struct PlotArgs {
+    /// Run directories to draw, one line each.
+    #[arg(required = true, value_name = "RUN")]
+    pub runs: Vec<PathBuf>,
+    /// Output path without extension: writes OUT.svg and OUT.png.
+    #[arg(long, default_value = "runs/plot")]
+    pub out: PathBuf,
 }
 
 #[derive(Debug, clap::Args)]

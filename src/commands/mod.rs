@@ -1,6 +1,7 @@
 //! One module per verb of the command line.
 
 pub mod eval;
+pub mod plot;
 pub mod sense;
 pub mod sim;
 pub mod train;

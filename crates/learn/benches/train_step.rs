@@ -2,6 +2,9 @@
 //! backward of the online networks, target forward, Adam, soft update) and one batch-1 action,
 //! on the flex backend. `cargo bench -p mdrl-learn --bench train_step`; figures in
 //! docs/BENCHMARKS.md. `MDRL_BENCH_STEPS` sets the timed steps (default 30).
+//!
+//! When PyTorch is importable (by `MDRL_TORCH_PYTHON`, default `python3`), the same steps are
+//! timed by `benches/reference/train_step.py` in the same session and the ratios printed.
 
 use std::time::Instant;
 
@@ -26,6 +29,37 @@ fn replay(n: usize, capacity: usize) -> Replay {
         replay.push([(i % 3) as f32, 0.5], 1.0, &frame());
     }
     replay
+}
+
+/// Runs the PyTorch reference, if PyTorch is there: `label → milliseconds`.
+fn pytorch_reference(steps: usize) -> Option<Vec<(String, f64)>> {
+    let python = std::env::var("MDRL_TORCH_PYTHON").unwrap_or_else(|_| "python3".into());
+    let script = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../benches/reference/train_step.py"
+    );
+    let threads = std::env::var("RAYON_NUM_THREADS").unwrap_or_else(|_| "2".into());
+    let output = std::process::Command::new(python)
+        .args([script, "--steps", &steps.to_string(), "--threads", &threads])
+        .output()
+        .ok()?;
+    if !output.status.success() {
+        println!(
+            "(no PyTorch reference: {})",
+            String::from_utf8_lossy(&output.stderr)
+                .lines()
+                .last()
+                .unwrap_or("it failed")
+        );
+        return None;
+    }
+    let text = String::from_utf8_lossy(&output.stdout).into_owned();
+    Some(
+        text.lines()
+            .filter_map(|l| l.split_once('\t'))
+            .filter_map(|(k, v)| Some((k.to_string(), v.trim().parse().ok()?)))
+            .collect(),
+    )
 }
 
 fn time(label: &str, steps: usize, mut f: impl FnMut()) -> f64 {
@@ -56,28 +90,32 @@ fn main() {
 
     let n = 8;
     let dqn_memory = replay(n, 2_000);
+    let mut ours: Vec<(&str, f64)> = Vec::new();
     let mut dqn = DqnAgent::new(DqnConfig::default(), n, &device, &mut rng);
     let mut batch = Batch::default();
-    time("DQN train step (batch 32, n = 8)", steps, || {
+    let ms = time("DQN train step (batch 32, n = 8)", steps, || {
         dqn_memory.sample(&mut rng, 32, &mut batch);
         dqn.learn(&mut batch);
     });
+    ours.push(("DQN train step (batch 32, n = 8)", ms));
     let online = dqn.online().valid();
     let mut target = dqn.target().clone();
     time("  of which: soft target update (DQN)", steps, || {
         target = mdrl_learn::soft_update::soft_update(target.clone(), &online, 0.005);
     });
     let state = vec![0.5f32; n * FRAME_LEN];
-    time("DQN act (batch 1, n = 8)", steps * 10, || {
+    let ms = time("DQN act (batch 1, n = 8)", steps * 10, || {
         std::hint::black_box(dqn.q_values(&state));
     });
+    ours.push(("DQN act (batch 1, n = 8)", ms));
 
     let memory = replay(1, 2_000);
     let mut ddpg = DdpgAgent::new(DdpgConfig::default(), 1, &device, &mut rng);
-    time("DDPG train step (batch 64, n = 1)", steps, || {
+    let ms = time("DDPG train step (batch 64, n = 1)", steps, || {
         memory.sample(&mut rng, 64, &mut batch);
         ddpg.learn(&mut batch);
     });
+    ours.push(("DDPG train step (batch 64, n = 1)", ms));
     let state = vec![0.5f32; FRAME_LEN];
     time("DDPG act (batch 1, n = 1)", steps * 10, || {
         std::hint::black_box(ddpg.policy(&state));
@@ -89,4 +127,16 @@ fn main() {
             dqn_memory.sample(&mut rng, 32, &mut batch);
         },
     );
+
+    if let Some(reference) = pytorch_reference(steps) {
+        println!("\nPyTorch reference on the CPU, same session:");
+        for (label, ms) in &ours {
+            if let Some((_, torch_ms)) = reference.iter().find(|(l, _)| l == label) {
+                println!(
+                    "{label:<48} {torch_ms:8.2} ms   flex / PyTorch = {:.2}",
+                    ms / torch_ms
+                );
+            }
+        }
+    }
 }

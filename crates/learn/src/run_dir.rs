@@ -52,6 +52,19 @@ impl RunDir {
         })
     }
 
+    /// An existing run directory, for reading; fails if there is no such directory.
+    pub fn existing(path: &Path) -> std::io::Result<Self> {
+        if !path.is_dir() {
+            return Err(std::io::Error::new(
+                std::io::ErrorKind::NotFound,
+                format!("{} is not a directory", path.display()),
+            ));
+        }
+        Ok(Self {
+            path: path.to_path_buf(),
+        })
+    }
+
     /// An existing run directory; fails if it has no checkpoint.
     pub fn open(path: &Path) -> std::io::Result<Self> {
         let dir = Self {
