@@ -5,8 +5,8 @@
 
 use burn::prelude::Device;
 use mdrl_core::{
-    Action, Body, BodyError, ConfigError, ContinuousAction, DiscreteAction, FRAME_LEN, Frame,
-    FrameStack, Pose, Rng, fusion, reward,
+    Action, Body, BodyError, ConfigError, ContinuousAction, FRAME_LEN, Frame, FrameStack, Pose,
+    Rng, fusion, reward,
 };
 
 use crate::ddpg::DdpgAgent;
@@ -299,9 +299,4 @@ impl<B: Body> Trainer<B> {
             record,
         })
     }
-}
-
-/// The greedy discrete action for Q values (re-exported for acting-only users).
-pub fn greedy_action(q: [f32; 3]) -> DiscreteAction {
-    crate::dqn::greedy(q)
 }
