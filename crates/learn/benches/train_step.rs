@@ -62,6 +62,14 @@ fn pytorch_reference(steps: usize) -> Option<Vec<(String, f64)>> {
     )
 }
 
+/// The process's peak resident memory (Linux `VmHWM`).
+fn peak_rss() -> Option<String> {
+    let status = std::fs::read_to_string("/proc/self/status").ok()?;
+    let line = status.lines().find(|l| l.starts_with("VmHWM:"))?;
+    let kb: f64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(format!("{:.0} MB", kb / 1024.0))
+}
+
 fn time(label: &str, steps: usize, mut f: impl FnMut()) -> f64 {
     for _ in 0..3 {
         f(); // warm-up: allocations, lazy initialisation
@@ -127,6 +135,16 @@ fn main() {
             dqn_memory.sample(&mut rng, 32, &mut batch);
         },
     );
+
+    // Long-term memory at the paper's size, filled, and what the process holds at its peak.
+    let full = replay(8, 50_000);
+    println!(
+        "replay of {} transitions, n = 8: {:.0} MB allocated; process peak RSS {}",
+        full.len(),
+        full.allocated_bytes() as f64 / 1e6,
+        peak_rss().unwrap_or_else(|| "unknown".into())
+    );
+    drop(full);
 
     if let Some(reference) = pytorch_reference(steps) {
         println!("\nPyTorch reference on the CPU, same session:");
