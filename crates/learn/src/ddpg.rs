@@ -157,15 +157,8 @@ impl DdpgAgent {
     /// One update of critic and actor on `batch`; returns (critic loss, actor loss).
     pub fn learn(&mut self, batch: &mut Batch) -> (f32, f32) {
         let size = batch.size;
-        let shape = [size, self.stack_frames, FRAME_HEIGHT, FRAME_WIDTH];
-        let states = Tensor::<4>::from_data(
-            TensorData::new(std::mem::take(&mut batch.states), shape),
-            &self.train_device,
-        );
-        let next_states = Tensor::<4>::from_data(
-            TensorData::new(std::mem::take(&mut batch.next_states), shape),
-            &self.device,
-        );
+        let (states, next_states) =
+            batch.take_states(self.stack_frames, &self.train_device, &self.device);
         let actions: Vec<f32> = batch.actions.iter().flat_map(|a| *a).collect();
         let actions =
             Tensor::<2>::from_data(TensorData::new(actions, [size, 2]), &self.train_device);

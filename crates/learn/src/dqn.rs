@@ -169,20 +169,8 @@ impl DqnAgent {
     /// One gradient step on `batch` (Algorithm 1, lines 38 to 40); returns the TD loss.
     pub fn learn(&mut self, batch: &mut Batch) -> f32 {
         let size = batch.size;
-        let shape = [
-            size,
-            self.stack_frames,
-            mdrl_core::FRAME_HEIGHT,
-            mdrl_core::FRAME_WIDTH,
-        ];
-        let states = Tensor::<4>::from_data(
-            TensorData::new(std::mem::take(&mut batch.states), shape),
-            &self.train_device,
-        );
-        let next_states = Tensor::<4>::from_data(
-            TensorData::new(std::mem::take(&mut batch.next_states), shape),
-            &self.device,
-        );
+        let (states, next_states) =
+            batch.take_states(self.stack_frames, &self.train_device, &self.device);
         let actions: Vec<i64> = batch.actions.iter().map(|a| a[0] as i64).collect();
         let actions =
             Tensor::<2, Int>::from_data(TensorData::new(actions, [size, 1]), &self.train_device);

@@ -196,6 +196,35 @@ impl Replay {
     }
 }
 
+impl Batch {
+    /// Moves the stacked states out as tensors: `s` on `train_device` (where gradients are
+    /// taken) and `s′` on `target_device` (where the target networks run), each
+    /// `[batch, n, 60, 80]`.
+    pub fn take_states(
+        &mut self,
+        stack_frames: usize,
+        train_device: &burn::prelude::Device,
+        target_device: &burn::prelude::Device,
+    ) -> (burn::prelude::Tensor<4>, burn::prelude::Tensor<4>) {
+        use burn::prelude::{Tensor, TensorData};
+        let shape = [
+            self.size,
+            stack_frames,
+            mdrl_core::FRAME_HEIGHT,
+            mdrl_core::FRAME_WIDTH,
+        ];
+        let states = Tensor::<4>::from_data(
+            TensorData::new(std::mem::take(&mut self.states), shape),
+            train_device,
+        );
+        let next = Tensor::<4>::from_data(
+            TensorData::new(std::mem::take(&mut self.next_states), shape),
+            target_device,
+        );
+        (states, next)
+    }
+}
+
 impl Replay {
     /// The stored transitions and the frames they need, for a checkpoint: sizes and counters,
     /// then the live frames oldest first, then each live transition's action and reward.
