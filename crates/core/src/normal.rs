@@ -3,7 +3,7 @@
 //! The depth camera draws one Gaussian per pixel, 4,800 a frame, so Box–Muller's log and
 //! cosine per sample would cost more than the ray casting. Instead one 64-bit draw picks a
 //! point on a table of the inverse normal CDF and interpolates linearly. The table is built
-//! once with `libm`'s `erf`, so it is bit-identical on every target. Samples reach ±3.9σ.
+//! once with `libm`'s `erf`, so it is bit-identical on every target. Samples reach ±3.84σ.
 
 use std::sync::OnceLock;
 
@@ -33,7 +33,7 @@ fn table() -> &'static [f32; TABLE_SIZE + 1] {
     TABLE.get_or_init(|| {
         let mut table = Box::new([0.0f32; TABLE_SIZE + 1]);
         // Knots at p = i / N; the two end knots, Φ⁻¹(0) and Φ⁻¹(1), are infinite, so they sit
-        // at the quantile a quarter of a cell in, which keeps the variance at 1 within 0.5 %.
+        // at the quantile a quarter of a cell in, which keeps the variance at 0.9998 (checked by a test).
         let n = TABLE_SIZE as f64;
         for (i, knot) in table.iter_mut().enumerate() {
             let p = (i as f64 / n).clamp(0.25 / n, 1.0 - 0.25 / n);
@@ -78,6 +78,22 @@ mod tests {
             (within_one - 0.6827).abs() < 0.01,
             "P(|x| < 1) = {within_one}"
         );
+    }
+
+    #[test]
+    fn the_interpolated_distribution_has_variance_one_exactly_enough() {
+        // Each cell is hit with probability 1/N and spreads uniformly between its knots a and
+        // b, so E[x²] = Σ (a² + ab + b²) / 3N: the sampler's variance, without sampling error.
+        let t = table();
+        let variance: f64 = t
+            .windows(2)
+            .map(|w| {
+                let (a, b) = (f64::from(w[0]), f64::from(w[1]));
+                (a * a + a * b + b * b) / 3.0
+            })
+            .sum::<f64>()
+            / TABLE_SIZE as f64;
+        assert!((variance - 1.0).abs() < 5e-4, "variance {variance}");
     }
 
     #[test]
