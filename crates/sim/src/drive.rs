@@ -111,7 +111,12 @@ pub(crate) fn sub_step(
     }
     let fraction = (toi - CONTACT_SKIN_M / length).max(0.0);
     let stop = start + delta * fraction;
-    let clear = scene.disc_overlap(stop, radius, robot.height_m).is_none();
+    // The grid query above covered the whole swept path, so its candidates are all the prisms
+    // the stopping point could touch.
+    let clear = scratch.candidates.iter().all(|&index| {
+        let prism = &scene.prisms[index as usize];
+        prism.z_min >= robot.height_m || prism.footprint.distance(stop) >= radius
+    });
     let (at, fraction) = if clear {
         (stop, fraction)
     } else {
