@@ -50,7 +50,7 @@ impl Drop for TempDir {
 fn write_config(dir: &Path, steps: u64) -> PathBuf {
     let path = dir.join(format!("run-{steps}.json"));
     let config = format!(
-        r#"{{"preset": "test", "steps": {steps}, "learning_starts": 40, "metrics_window": 40, "checkpoint_every": 60,
+        r#"{{"preset": "dqn-n8", "steps": {steps}, "learning_starts": 40, "metrics_window": 40, "checkpoint_every": 60,
             "memory": {{"stack_frames": 4, "replay_capacity": 500}}, "dqn": {{"batch_size": 4}}}}"#
     );
     std::fs::write(&path, config).unwrap();

@@ -7,8 +7,9 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
+use mdrl_core::ConfigError;
 use mdrl_learn::run_dir::{RunDir, files};
-use mdrl_learn::{MetricRecord, Policy, RunConfig, Trainer, WeightsHeader, cpu_device};
+use mdrl_learn::{Job, JobError, MetricRecord, RunConfig, Trainer, cpu_device};
 use mdrl_sim::{SimBody, SimConfig};
 
 use crate::cli::TrainArgs;
@@ -17,7 +18,7 @@ use crate::world_arg;
 
 pub fn run(args: TrainArgs) -> Result<(), String> {
     let device = cpu_device();
-    let (mut trainer, dir) = match &args.resume {
+    let mut job = match &args.resume {
         Some(path) => resume(path, args.steps, &device)?,
         None => start(&args, &device)?,
     };
@@ -27,55 +28,45 @@ pub fn run(args: TrainArgs) -> Result<(), String> {
         ctrlc::set_handler(move || flag.store(true, Ordering::SeqCst))
             .map_err(|e| format!("cannot watch for Ctrl-C: {e}"))?;
     }
-    eprintln!("run directory {}", dir.path().display());
-    let every = trainer.config().checkpoint_every;
+    eprintln!("run directory {}", job.dir().path().display());
     let started = Instant::now();
-    let first_step = trainer.steps();
+    let first_step = job.steps();
     let mut last_print = Instant::now();
     let mut last_record: Option<MetricRecord> = None;
-    while !trainer.is_finished() {
-        let report = trainer
+    while !job.is_finished() {
+        let report = job
             .step(started.elapsed().as_secs_f64())
-            .map_err(|e| format!("the body failed: {e}"))?;
-        if let Some(record) = report.record {
-            dir.append_metrics(std::slice::from_ref(&record))
-                .map_err(|e| format!("writing metrics: {e}"))?;
-            last_record = Some(record);
+            .map_err(|e| e.to_string())?;
+        if report.record.is_some() {
+            last_record = report.record;
         }
-        if trainer.steps().is_multiple_of(every) {
-            save(&trainer, &dir)?;
-        }
-        if !args.quiet && (last_print.elapsed().as_secs_f32() > 0.5 || trainer.is_finished()) {
-            print_progress(&trainer, first_step, started, last_record.as_ref());
+        if !args.quiet && (last_print.elapsed().as_secs_f32() > 0.5 || job.is_finished()) {
+            print_progress(job.trainer(), first_step, started, last_record.as_ref());
             last_print = Instant::now();
         }
         if interrupted.load(Ordering::SeqCst) {
-            save(&trainer, &dir)?;
+            job.save().map_err(|e| e.to_string())?;
             eprintln!(
                 "\ninterrupted at step {}: checkpoint saved; continue with `mdrl train --resume {}`",
-                trainer.steps(),
-                dir.path().display()
+                job.steps(),
+                job.dir().path().display()
             );
             return Err("interrupted".into());
         }
     }
-    save(&trainer, &dir)?;
     if !args.quiet {
         eprintln!();
     }
     println!(
         "finished {} steps; weights in {}",
-        trainer.steps(),
-        dir.file(files::WEIGHTS).display()
+        job.steps(),
+        job.dir().file(files::WEIGHTS).display()
     );
     Ok(())
 }
 
 /// A new run: its config, world, body and directory.
-fn start(
-    args: &TrainArgs,
-    device: &mdrl_learn::Device,
-) -> Result<(Trainer<SimBody>, RunDir), String> {
+fn start(args: &TrainArgs, device: &mdrl_learn::Device) -> Result<Job<SimBody>, String> {
     let mut config = match &args.config {
         Some(path) => read_config(path)?,
         None => {
@@ -109,15 +100,8 @@ fn start(
     let world = world_arg::resolve(&config.world)?;
     let body = SimBody::new(world.clone(), SimConfig::default(), config.seed)
         .map_err(|e| e.to_string())?;
-    let dir = RunDir::create(&args.out.join(run_name(&config, &world.name)))
-        .map_err(|e| format!("--out: {e}"))?;
-    dir.write(
-        files::CONFIG,
-        &serde_json::to_vec_pretty(&config).expect("config serialises"),
-    )
-    .map_err(|e| format!("--out: {e}"))?;
-    let trainer = Trainer::new(config, body, device).map_err(|e| e.to_string())?;
-    Ok((trainer, dir))
+    let path = args.out.join(run_name(&config, &world.name));
+    Job::create(&path, config, body, device).map_err(|e| format!("--out: {e}"))
 }
 
 /// A run continued from its directory's checkpoint; metrics after the checkpoint are dropped
@@ -126,74 +110,41 @@ fn resume(
     path: &Path,
     steps: Option<u64>,
     device: &mdrl_learn::Device,
-) -> Result<(Trainer<SimBody>, RunDir), String> {
-    let dir = RunDir::open(path).map_err(|e| format!("--resume: {e}"))?;
-    let config =
-        read_config(&dir.file(files::CONFIG)).map_err(|e| e.replace("--config", "--resume"))?;
-    let world = world_arg::resolve(&config.world)?;
-    let body = SimBody::new(world, SimConfig::default(), config.seed).map_err(|e| e.to_string())?;
-    let bytes = dir
-        .read(files::CHECKPOINT)
-        .map_err(|e| format!("--resume: {e}"))?;
-    let mut trainer =
-        Trainer::resume(&bytes, body, device).map_err(|e| format!("--resume: {e}"))?;
+) -> Result<Job<SimBody>, String> {
+    RunDir::open(path).map_err(|e| format!("--resume: {e}"))?;
+    let make_body = |config: &RunConfig| {
+        let world = world_arg::resolve(&config.world)
+            .map_err(|e| JobError::Config(ConfigError::new("world", e)))?;
+        SimBody::new(world, SimConfig::default(), config.seed)
+            .map_err(|e| JobError::Config(ConfigError::new("world", e.to_string())))
+    };
+    let mut job = Job::resume(path, make_body, device).map_err(|e| format!("--resume: {e}"))?;
     if let Some(steps) = steps {
-        if steps < trainer.steps() {
-            return Err(format!(
-                "--steps: {steps} is fewer than the {} steps the run has taken",
-                trainer.steps()
-            ));
-        }
-        trainer.set_step_budget(steps);
-        let config = serde_json::to_vec_pretty(trainer.config()).expect("config serialises");
-        dir.write(files::CONFIG, &config)
-            .map_err(|e| format!("--resume: {e}"))?;
+        job.set_step_budget(steps).map_err(|e| match e {
+            JobError::Config(e) => format!("--steps: {}", e.message),
+            e => format!("--resume: {e}"),
+        })?;
     }
-    dir.truncate_metrics_after(trainer.steps())
-        .map_err(|e| format!("--resume: {e}"))?;
     eprintln!(
         "resuming at step {} of {}",
-        trainer.steps(),
-        trainer.config().steps
+        job.steps(),
+        job.trainer().config().steps
     );
-    Ok((trainer, dir))
+    Ok(job)
 }
 
-/// A run config from a JSON file; errors name the file and the field.
+/// A run config from a JSON file (the preset it names, with its fields laid over); errors
+/// name the file and the field.
 pub fn read_config(path: &PathBuf) -> Result<RunConfig, String> {
     let text =
         std::fs::read_to_string(path).map_err(|e| format!("--config {}: {e}", path.display()))?;
-    let config: RunConfig =
-        serde_path_to_error::deserialize(&mut serde_json::Deserializer::from_str(&text))
-            .map_err(|e| format!("--config {}: {}: {}", path.display(), e.path(), e.inner()))?;
-    config
-        .validate()
-        .map_err(|e| format!("--config {}: {e}", path.display()))?;
-    Ok(config)
-}
-
-/// Checkpoint, weights and safetensors, each written atomically.
-fn save(trainer: &Trainer<SimBody>, dir: &RunDir) -> Result<(), String> {
-    let io = |e: std::io::Error| format!("saving to {}: {e}", dir.path().display());
-    dir.write(files::CHECKPOINT, &trainer.checkpoint())
-        .map_err(io)?;
-    let config = trainer.config();
-    let header = WeightsHeader {
-        format: mdrl_learn::weights::WEIGHTS_FORMAT,
-        algorithm: config.algorithm,
-        stack_frames: config.memory.stack_frames,
-        trained_steps: trainer.steps(),
-        world: config.world.clone(),
-        seed: config.seed,
-        preset: config.preset.clone(),
-    };
-    let policy = Policy::from_agent(trainer.agent(), header, &cpu_device());
-    dir.write(files::WEIGHTS, &policy.to_bytes()).map_err(io)?;
-    dir.write(
-        files::SAFETENSORS,
-        &policy.to_safetensors().map_err(|e| e.to_string())?,
-    )
-    .map_err(io)
+    RunConfig::from_json(&text).map_err(|e| {
+        if e.field.is_empty() {
+            format!("--config {}: {}", path.display(), e.message)
+        } else {
+            format!("--config {}: {e}", path.display())
+        }
+    })
 }
 
 fn print_progress(

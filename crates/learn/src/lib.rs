@@ -11,6 +11,8 @@ pub mod container;
 pub mod ddpg;
 pub mod dqn;
 pub mod init;
+#[cfg(feature = "fs")]
+pub mod job;
 pub mod metrics;
 pub mod networks;
 pub mod replay;
@@ -26,6 +28,8 @@ pub use burn::prelude::Device;
 pub use checkpoint::CheckpointError;
 pub use ddpg::{DdpgAgent, DdpgConfig};
 pub use dqn::{DqnAgent, DqnConfig, TdLoss};
+#[cfg(feature = "fs")]
+pub use job::{Job, JobError};
 pub use metrics::{MetricRecord, names as metric_names};
 pub use replay::{Batch, Replay};
 pub use run_config::{Algorithm, BackendKind, PRESETS, RunConfig};

@@ -144,12 +144,62 @@ impl RunConfig {
         self.fusion.validate().map_err(|e| e.within("fusion"))
     }
 
+    /// A run config from JSON text: the preset named by its `"preset"` field (`dqn-n8` when
+    /// absent) with every field the text gives laid over it, then validated. So
+    /// `{"preset": "ddpg", "steps": 500}` is the DDPG preset cut to 500 steps. Unknown fields
+    /// and wrong types are refused; the error names the dotted field (empty when the text is
+    /// not a JSON object at all).
+    pub fn from_json(text: &str) -> Result<Self, ConfigError> {
+        let given: serde_json::Value = serde_json::from_str(text)
+            .map_err(|e| ConfigError::new("", format!("not valid JSON: {e}")))?;
+        let serde_json::Value::Object(fields) = &given else {
+            return Err(ConfigError::new("", "a run config must be a JSON object"));
+        };
+        let preset = match fields.get("preset") {
+            None => "dqn-n8",
+            Some(serde_json::Value::String(name)) => name.as_str(),
+            Some(_) => return Err(ConfigError::new("preset", "must be a string")),
+        };
+        let base = Self::preset(preset).ok_or_else(|| {
+            ConfigError::new(
+                "preset",
+                format!(
+                    "unknown preset \"{preset}\" (presets: {})",
+                    PRESETS.join(", ")
+                ),
+            )
+        })?;
+        let mut merged = serde_json::to_value(&base).expect("a config serialises");
+        lay_over(&mut merged, given);
+        let config: Self = serde_path_to_error::deserialize(merged)
+            .map_err(|e| ConfigError::new(e.path().to_string(), e.inner().to_string()))?;
+        config.validate()?;
+        Ok(config)
+    }
+
     /// The batch size of the chosen algorithm.
     pub fn batch_size(&self) -> usize {
         match self.algorithm {
             Algorithm::Dqn => self.dqn.batch_size,
             Algorithm::Ddpg => self.ddpg.batch_size,
         }
+    }
+}
+
+/// Lays `top` over `base`: objects merge field by field, anything else replaces.
+fn lay_over(base: &mut serde_json::Value, top: serde_json::Value) {
+    match (base, top) {
+        (serde_json::Value::Object(base), serde_json::Value::Object(top)) => {
+            for (key, value) in top {
+                match base.get_mut(&key) {
+                    Some(slot) => lay_over(slot, value),
+                    None => {
+                        base.insert(key, value);
+                    }
+                }
+            }
+        }
+        (slot, value) => *slot = value,
     }
 }
 
@@ -207,5 +257,32 @@ mod tests {
             ..RunConfig::default()
         };
         assert_eq!(bad.validate().unwrap_err().field, "dqn.gamma");
+    }
+
+    #[test]
+    fn json_configs_start_from_their_preset_and_name_bad_fields() {
+        let ddpg = RunConfig::from_json(r#"{"preset": "ddpg", "steps": 500}"#).unwrap();
+        assert_eq!(
+            (ddpg.algorithm, ddpg.steps, ddpg.memory.replay_capacity),
+            (Algorithm::Ddpg, 500, 20_000)
+        );
+        let n5 = RunConfig::from_json(r#"{"memory": {"stack_frames": 5}}"#).unwrap();
+        assert_eq!((n5.preset.as_str(), n5.memory.stack_frames), ("dqn-n8", 5));
+        let field = |text: &str| RunConfig::from_json(text).unwrap_err().field;
+        assert_eq!(
+            field(r#"{"memory": {"stack_frames": 17}}"#),
+            "memory.stack_frames"
+        );
+        assert_eq!(
+            field(r#"{"memory": {"stack_frames": 0}}"#),
+            "memory.stack_frames"
+        );
+        assert_eq!(field(r#"{"steps": -5}"#), "steps");
+        assert_eq!(field(r#"{"steps": "many"}"#), "steps");
+        assert_eq!(field(r#"{"algorithm": "ppo"}"#), "algorithm");
+        assert_eq!(field(r#"{"dqn": {"gama": 0.9}}"#), "dqn.gama");
+        assert_eq!(field(r#"{"preset": "dqn-n9"}"#), "preset");
+        assert_eq!(field("[1, 2]"), "");
+        assert_eq!(field("{\"steps\": "), "");
     }
 }

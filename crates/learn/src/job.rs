@@ -1,0 +1,210 @@
+//! A training run kept in its run directory: the one loop that `mdrl train`, the server's run
+//! threads and the robot share. Each step goes through [`Trainer::step`] (paper Algorithm 1);
+//! the job adds what a run on disk needs: the metrics file, a checkpoint every
+//! `checkpoint_every` steps and at the end, and the inference weights beside it.
+//!
+//! Crash safety: every whole file is written atomically (see [`crate::run_dir`]), and a run
+//! resumed from its checkpoint first drops the metrics recorded after that checkpoint, so a
+//! killed run continues with no metric step duplicated or missing.
+
+use std::path::Path;
+
+use mdrl_core::{Body, BodyError, ConfigError};
+
+use crate::checkpoint::CheckpointError;
+use crate::run_dir::{RunDir, files};
+use crate::weights::{Policy, WEIGHTS_FORMAT, WeightsHeader};
+use crate::{Device, RunConfig, StepReport, TrainError, Trainer};
+
+/// Why a job could not go on.
+#[derive(Debug)]
+pub enum JobError {
+    /// A file of the run directory could not be read or written.
+    Io {
+        /// What the job was doing, e.g. `writing checkpoint.bin`.
+        doing: String,
+        /// The error.
+        error: std::io::Error,
+    },
+    /// The run config cannot work.
+    Config(ConfigError),
+    /// The trainer could not start.
+    Train(TrainError),
+    /// The checkpoint is damaged or does not fit.
+    Checkpoint(CheckpointError),
+    /// The body failed mid-run.
+    Body(BodyError),
+}
+
+impl core::fmt::Display for JobError {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        match self {
+            Self::Io { doing, error } => write!(f, "{doing}: {error}"),
+            Self::Config(e) => write!(f, "run config: {e}"),
+            Self::Train(e) => write!(f, "{e}"),
+            Self::Checkpoint(e) => write!(f, "{e}"),
+            Self::Body(e) => write!(f, "the body failed: {e}"),
+        }
+    }
+}
+
+impl std::error::Error for JobError {}
+
+fn io(doing: impl Into<String>) -> impl FnOnce(std::io::Error) -> JobError {
+    let doing = doing.into();
+    move |error| JobError::Io { doing, error }
+}
+
+/// A training run and its directory.
+pub struct Job<B: Body> {
+    trainer: Trainer<B>,
+    dir: RunDir,
+}
+
+impl<B: Body> Job<B> {
+    /// A new run in a new directory at `path`, with its config saved as `config.json`.
+    pub fn create(
+        path: &Path,
+        config: RunConfig,
+        body: B,
+        device: &Device,
+    ) -> Result<Self, JobError> {
+        config.validate().map_err(JobError::Config)?;
+        let dir = RunDir::create(path).map_err(io(format!("creating {}", path.display())))?;
+        let text = serde_json::to_vec_pretty(&config).expect("a config serialises");
+        dir.write(files::CONFIG, &text)
+            .map_err(io(format!("writing {}", files::CONFIG)))?;
+        let trainer = Trainer::new(config, body, device).map_err(JobError::Train)?;
+        Ok(Self { trainer, dir })
+    }
+
+    /// The run at `path`, continued from its checkpoint, or started over when it never
+    /// reached one. `make_body` builds the body from the run's config (the body's own state
+    /// then comes from the checkpoint).
+    pub fn resume(
+        path: &Path,
+        make_body: impl FnOnce(&RunConfig) -> Result<B, JobError>,
+        device: &Device,
+    ) -> Result<Self, JobError> {
+        let config = Self::read_config(path)?;
+        let dir = RunDir::existing(path).map_err(io("opening the run directory"))?;
+        let body = make_body(&config)?;
+        let trainer = if dir.file(files::CHECKPOINT).is_file() {
+            let bytes = dir
+                .read(files::CHECKPOINT)
+                .map_err(io(format!("reading {}", files::CHECKPOINT)))?;
+            Trainer::resume(&bytes, body, device).map_err(JobError::Checkpoint)?
+        } else {
+            Trainer::new(config, body, device).map_err(JobError::Train)?
+        };
+        dir.truncate_metrics_after(trainer.steps())
+            .map_err(io(format!("trimming {}", files::METRICS)))?;
+        Ok(Self { trainer, dir })
+    }
+
+    /// The saved config of the run at `path`.
+    pub fn read_config(path: &Path) -> Result<RunConfig, JobError> {
+        let file = path.join(files::CONFIG);
+        let text =
+            std::fs::read_to_string(&file).map_err(io(format!("reading {}", file.display())))?;
+        RunConfig::from_json(&text).map_err(JobError::Config)
+    }
+
+    /// Changes the run's step budget (to extend a finished run) and saves the config.
+    pub fn set_step_budget(&mut self, steps: u64) -> Result<(), JobError> {
+        if steps < self.trainer.steps() {
+            return Err(JobError::Config(ConfigError::new(
+                "steps",
+                format!(
+                    "{steps} is fewer than the {} steps the run has taken",
+                    self.trainer.steps()
+                ),
+            )));
+        }
+        self.trainer.set_step_budget(steps);
+        let text = serde_json::to_vec_pretty(self.trainer.config()).expect("a config serialises");
+        self.dir
+            .write(files::CONFIG, &text)
+            .map_err(io(format!("writing {}", files::CONFIG)))
+    }
+
+    /// One step of the paper's loop; its metrics record, if it closed a window, is appended
+    /// to the metrics file, and every `checkpoint_every` steps and at the last step the run
+    /// is saved.
+    pub fn step(&mut self, now_s: f64) -> Result<StepReport, JobError> {
+        let report = self.trainer.step(now_s).map_err(JobError::Body)?;
+        if let Some(record) = &report.record {
+            self.dir
+                .append_metrics(std::slice::from_ref(record))
+                .map_err(io(format!("appending to {}", files::METRICS)))?;
+        }
+        if self
+            .trainer
+            .steps()
+            .is_multiple_of(self.trainer.config().checkpoint_every)
+            || self.trainer.is_finished()
+        {
+            self.save()?;
+        }
+        Ok(report)
+    }
+
+    /// Saves the checkpoint, then the inference weights and their safetensors export, each
+    /// atomically. The checkpoint goes first: weights never claim more steps than a resume
+    /// would restore.
+    pub fn save(&self) -> Result<(), JobError> {
+        let write = |name: &str, bytes: &[u8]| {
+            self.dir
+                .write(name, bytes)
+                .map_err(io(format!("writing {name}")))
+        };
+        write(files::CHECKPOINT, &self.trainer.checkpoint())?;
+        let policy = self.policy();
+        write(files::WEIGHTS, &policy.to_bytes())?;
+        let safetensors = policy.to_safetensors().map_err(|e| JobError::Io {
+            doing: format!("exporting {}", files::SAFETENSORS),
+            error: std::io::Error::other(e.to_string()),
+        })?;
+        write(files::SAFETENSORS, &safetensors)
+    }
+
+    /// The current inference policy, with a header that says where it came from.
+    pub fn policy(&self) -> Policy {
+        let config = self.trainer.config();
+        let header = WeightsHeader {
+            format: WEIGHTS_FORMAT,
+            algorithm: config.algorithm,
+            stack_frames: config.memory.stack_frames,
+            trained_steps: self.trainer.steps(),
+            world: config.world.clone(),
+            seed: config.seed,
+            preset: config.preset.clone(),
+        };
+        Policy::from_agent(self.trainer.agent(), header, &crate::cpu_device())
+    }
+
+    /// The trainer.
+    pub fn trainer(&self) -> &Trainer<B> {
+        &self.trainer
+    }
+
+    /// The trainer, to change how it learns (e.g. to pause learning).
+    pub fn trainer_mut(&mut self) -> &mut Trainer<B> {
+        &mut self.trainer
+    }
+
+    /// The run directory.
+    pub fn dir(&self) -> &RunDir {
+        &self.dir
+    }
+
+    /// Steps taken.
+    pub fn steps(&self) -> u64 {
+        self.trainer.steps()
+    }
+
+    /// Whether the step budget is spent.
+    pub fn is_finished(&self) -> bool {
+        self.trainer.is_finished()
+    }
+}

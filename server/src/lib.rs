@@ -1,0 +1,1 @@
+//! The server (filled by the server issue).
