@@ -1,1 +1,29 @@
-//! The real robot (paper section 4): filled by the robot issue.
+//! The real robot's hardware protocols (paper section 4, SPEC section 10): the Kobuki base
+//! over its serial protocol, the Arduino that reads the three IR range sensors, and the depth
+//! camera's frames.
+//!
+//! Everything here is pure over bytes: parsers take whatever bytes a port delivered and yield
+//! typed packets, encoders produce the bytes to write, and timing is passed in, never read.
+//! So tests feed bytes, an emulator can stand in for each device, and the driver that owns the
+//! ports and implements [`mdrl_core::Body`] stays thin.
+//!
+//! - [`kobuki`]: frames, commands ([`BaseControl`] from a [`mdrl_core::Twist`]), feedback
+//!   ([`CoreSensors`]), wheel [`Odometry`], the [`CommandWatchdog`].
+//! - [`ir`]: the Arduino's line protocol ([`IrLineParser`]), the Sharp curve
+//!   ([`SharpCurve`]), the per-sensor Kalman filter ([`IrRangeFilter`]).
+//! - [`depth_source`]: the [`DepthSource`] seam and [`RawDepthReader`].
+#![warn(missing_docs)]
+
+pub mod depth_source;
+pub mod ir;
+pub mod kobuki;
+
+pub use depth_source::{DepthError, DepthSource, RawDepthReader};
+pub use ir::kalman::{IrRangeFilter, Kalman1d};
+pub use ir::protocol::{IrCounts, IrError, IrLine, IrLineParser, IrReading};
+pub use ir::sharp::{IrRange, SharpCurve};
+pub use kobuki::command::{BaseControl, BaseLimits, Command, SoundSequence};
+pub use kobuki::feedback::{BatteryLevel, CoreSensors, Feedback, FeedbackError};
+pub use kobuki::frame::{FrameError, FrameParser};
+pub use kobuki::odometry::Odometry;
+pub use kobuki::watchdog::CommandWatchdog;
