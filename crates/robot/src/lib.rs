@@ -12,9 +12,12 @@
 //! - [`ir`]: the Arduino's line protocol ([`IrLineParser`]), the Sharp curve
 //!   ([`SharpCurve`]), the per-sensor Kalman filter ([`IrRangeFilter`]).
 //! - [`depth_source`]: the [`DepthSource`] seam and [`RawDepthReader`].
+//! - [`emulator`]: the Kobuki and the Arduino seen from the device side, for tests and for
+//!   running the driver against the simulator.
 #![warn(missing_docs)]
 
 pub mod depth_source;
+pub mod emulator;
 pub mod ir;
 pub mod kobuki;
 

@@ -7,14 +7,17 @@ use proptest::prelude::*;
 
 /// A payload of one to four sub-payloads with random ids and data.
 fn payload() -> impl Strategy<Value = Vec<u8>> {
-    prop::collection::vec((any::<u8>(), prop::collection::vec(any::<u8>(), 0..40)), 1..5)
-        .prop_map(|subs| {
-            let mut b = PayloadBuilder::new();
-            for (id, data) in subs {
-                b.push(id, &data).expect("at most 4 · 41 bytes");
-            }
-            b.payload().to_vec()
-        })
+    prop::collection::vec(
+        (any::<u8>(), prop::collection::vec(any::<u8>(), 0..40)),
+        1..5,
+    )
+    .prop_map(|subs| {
+        let mut b = PayloadBuilder::new();
+        for (id, data) in subs {
+            b.push(id, &data).expect("at most 4 · 41 bytes");
+        }
+        b.payload().to_vec()
+    })
 }
 
 fn framed(payload: &[u8]) -> Vec<u8> {
