@@ -8,9 +8,11 @@
 //! ports and implements [`mdrl_core::Body`] stays thin.
 //!
 //! - [`kobuki`]: frames, commands ([`BaseControl`] from a [`mdrl_core::Twist`]), feedback
-//!   ([`CoreSensors`]), wheel [`Odometry`], the [`CommandWatchdog`].
+//!   ([`CoreSensors`]), wheel [`Odometry`], the [`CommandWatchdog`], and [`KobukiHost`], which
+//!   ties them together for a control loop.
 //! - [`ir`]: the Arduino's line protocol ([`IrLineParser`]), the Sharp curve
-//!   ([`SharpCurve`]), the per-sensor Kalman filter ([`IrRangeFilter`]).
+//!   ([`SharpCurve`]), the per-sensor Kalman filter ([`IrRangeFilter`]), and [`IrHost`], which
+//!   ties them together.
 //! - [`depth_source`]: the [`DepthSource`] seam and [`RawDepthReader`].
 //! - [`emulator`]: the Kobuki and the Arduino seen from the device side, for tests and for
 //!   running the driver against the simulator.
@@ -22,11 +24,13 @@ pub mod ir;
 pub mod kobuki;
 
 pub use depth_source::{DepthError, DepthSource, RawDepthReader};
+pub use ir::host::IrHost;
 pub use ir::kalman::{IrRangeFilter, Kalman1d};
 pub use ir::protocol::{IrCounts, IrError, IrLine, IrLineParser, IrReading};
 pub use ir::sharp::{IrRange, SharpCurve};
 pub use kobuki::command::{BaseControl, BaseLimits, Command, SoundSequence};
 pub use kobuki::feedback::{BatteryLevel, CoreSensors, Feedback, FeedbackError};
 pub use kobuki::frame::{FrameError, FrameParser};
+pub use kobuki::host::KobukiHost;
 pub use kobuki::odometry::Odometry;
 pub use kobuki::watchdog::CommandWatchdog;

@@ -5,5 +5,6 @@
 pub mod command;
 pub mod feedback;
 pub mod frame;
+pub mod host;
 pub mod odometry;
 pub mod watchdog;
