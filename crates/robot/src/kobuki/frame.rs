@@ -20,10 +20,8 @@ pub const MAX_PAYLOAD_LEN: usize = u8::MAX as usize;
 pub const FRAME_OVERHEAD: usize = 4;
 
 /// The checksum of a frame with `payload`: the XOR of the length byte and every payload byte.
-///
-/// # Panics
-/// Never; a payload longer than [`MAX_PAYLOAD_LEN`] has its length truncated to a byte, which
-/// only [`encode_frame`] guards against.
+/// For a payload longer than [`MAX_PAYLOAD_LEN`] the length byte is the low byte of its length
+/// ([`encode_frame`] refuses such payloads).
 pub fn checksum(payload: &[u8]) -> u8 {
     payload.iter().fold(payload.len() as u8, |acc, b| acc ^ b)
 }
