@@ -30,6 +30,26 @@ pub enum Command {
     Eval(EvalArgs),
     /// Draw reward windows, coverage and collisions of one or several runs (SVG and PNG).
     Plot(PlotArgs),
+    /// Serve the browser demo and the training API (REST and Server-Sent Events).
+    Serve(ServeArgs),
+}
+
+#[derive(Debug, clap::Args)]
+pub struct ServeArgs {
+    /// Address to listen on. The default is reachable from this machine only; use
+    /// 0.0.0.0:8080 to open it to the network.
+    #[arg(long, default_value = "127.0.0.1:8080")]
+    pub addr: std::net::SocketAddr,
+    /// Data dir: training runs live in DATA/runs/.
+    #[arg(long, default_value = "data")]
+    pub data: PathBuf,
+    /// The checkout holding index.html, web/ and worlds/ (default: the one this binary was
+    /// built from).
+    #[arg(long)]
+    pub site: Option<PathBuf>,
+    /// Training runs at once; further runs wait as queued.
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u64).range(1..=64))]
+    pub max_runs: u64,
 }
 
 #[derive(Debug, clap::Args)]

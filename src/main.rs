@@ -2,7 +2,6 @@
 
 mod cli;
 mod commands;
-mod run_name;
 mod world_arg;
 
 use std::process::ExitCode;
@@ -23,6 +22,7 @@ fn main() -> ExitCode {
         Command::Train(args) => commands::train::run(args),
         Command::Eval(args) => commands::eval::run(args),
         Command::Plot(args) => commands::plot::run(args),
+        Command::Serve(args) => commands::serve::run(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

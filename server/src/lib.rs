@@ -1,1 +1,123 @@
-//! The server (filled by the server issue).
+//! The mdrl server (`mdrl serve`): training runs through a REST API on dedicated threads, live
+//! progress over Server-Sent Events, a crash-safe run store in the data dir, the runs' weights,
+//! and the browser page from the same origin.
+//!
+//! [`app`] builds the router from an [`AppState`]; [`serve`] binds it, recovers the run
+//! store, and shuts down gracefully on Ctrl-C or SIGTERM, checkpointing every running run.
+#![warn(missing_docs)]
+#![recursion_limit = "256"]
+
+pub mod app;
+pub mod error;
+pub mod events;
+pub mod json_body;
+pub mod names;
+pub mod routes;
+pub mod run_status;
+pub mod run_store;
+pub mod runner;
+pub mod state;
+
+use std::net::SocketAddr;
+use std::path::PathBuf;
+use std::time::Duration;
+
+pub use app::app;
+pub use error::ApiError;
+pub use run_status::RunStatus;
+pub use run_store::RunStore;
+pub use runner::{RunSummary, Runner};
+pub use state::{AppState, SiteDirs};
+
+/// How progress events are spaced at most: four a second is smooth for a chart and light for
+/// the server.
+pub const PROGRESS_INTERVAL: Duration = Duration::from_millis(250);
+
+/// What `mdrl serve` was asked for.
+#[derive(Debug, Clone)]
+pub struct ServeOptions {
+    /// Where to listen (`127.0.0.1:8080` by default: only this machine can reach it).
+    pub addr: SocketAddr,
+    /// The data dir (runs live in `DATA/runs/`).
+    pub data_dir: PathBuf,
+    /// The checkout holding `index.html`, `web/` and `worlds/`.
+    pub site_root: PathBuf,
+    /// Runs that train at once; more wait as `queued`.
+    pub max_concurrent_runs: usize,
+}
+
+/// The state for `options`: the run store read back (runs cut off by a crash become
+/// interrupted) and a shutdown signal that turns true when [`ShutdownTrigger::fire`] is called.
+pub fn state(options: &ServeOptions) -> std::io::Result<(AppState, ShutdownTrigger)> {
+    let store = RunStore::open(&options.data_dir)?;
+    let runner = Runner::new(store, options.max_concurrent_runs, PROGRESS_INTERVAL)?;
+    let (sender, receiver) = tokio::sync::watch::channel(false);
+    let state = AppState {
+        runner: runner.clone(),
+        site: SiteDirs::at(options.site_root.clone()),
+        shutdown: receiver,
+    };
+    Ok((state, ShutdownTrigger { sender, runner }))
+}
+
+/// Starts the shutdown: event streams end, queued runs become interrupted, running runs
+/// checkpoint and end as interrupted.
+pub struct ShutdownTrigger {
+    sender: tokio::sync::watch::Sender<bool>,
+    runner: Runner,
+}
+
+impl ShutdownTrigger {
+    /// Fires the shutdown.
+    pub fn fire(&self) {
+        let _ = self.sender.send(true);
+        self.runner.begin_shutdown();
+    }
+}
+
+/// Serves until Ctrl-C or SIGTERM, then checkpoints every running run and returns. Prints the
+/// URL to open once listening.
+pub async fn serve(options: ServeOptions) -> std::io::Result<()> {
+    let (state, trigger) = state(&options)?;
+    let runner = state.runner.clone();
+    let listener = tokio::net::TcpListener::bind(options.addr).await?;
+    let addr = listener.local_addr()?;
+    println!(
+        "mdrl serve: listening on http://{addr}/ (data in {})",
+        options.data_dir.display()
+    );
+    axum::serve(listener, app(state))
+        .with_graceful_shutdown(async move {
+            shutdown_signal().await;
+            tracing::info!("shutting down: checkpointing running runs");
+            trigger.fire();
+        })
+        .await?;
+    tokio::task::spawn_blocking(move || runner.join())
+        .await
+        .map_err(std::io::Error::other)?;
+    tracing::info!("every run is saved; bye");
+    Ok(())
+}
+
+/// Ctrl-C or SIGTERM.
+async fn shutdown_signal() {
+    let ctrl_c = async {
+        let _ = tokio::signal::ctrl_c().await;
+    };
+    #[cfg(unix)]
+    let terminate = async {
+        match tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate()) {
+            Ok(mut signal) => {
+                signal.recv().await;
+            }
+            Err(_) => std::future::pending::<()>().await,
+        }
+    };
+    #[cfg(not(unix))]
+    let terminate = std::future::pending::<()>();
+    tokio::select! {
+        _ = ctrl_c => {},
+        _ = terminate => {},
+    }
+}

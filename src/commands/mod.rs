@@ -3,6 +3,7 @@
 pub mod eval;
 pub mod plot;
 pub mod sense;
+pub mod serve;
 pub mod sim;
 pub mod train;
 pub mod worlds;

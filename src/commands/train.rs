@@ -13,8 +13,8 @@ use mdrl_learn::{Job, JobError, MetricRecord, RunConfig, Trainer, cpu_device};
 use mdrl_sim::{SimBody, SimConfig};
 
 use crate::cli::TrainArgs;
-use crate::run_name::run_name;
 use crate::world_arg;
+use mdrl_learn::run_name::run_name;
 
 pub fn run(args: TrainArgs) -> Result<(), String> {
     let device = cpu_device();

@@ -19,6 +19,8 @@ pub mod replay;
 pub mod run_config;
 #[cfg(feature = "fs")]
 pub mod run_dir;
+#[cfg(feature = "fs")]
+pub mod run_name;
 pub mod schedule;
 pub mod soft_update;
 pub mod trainer;

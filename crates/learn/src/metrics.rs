@@ -30,6 +30,22 @@ pub mod names {
     pub const TD_LOSS: &str = "losses/td_loss";
     /// Mean actor loss of the window's updates (DDPG only).
     pub const ACTOR_LOSS: &str = "losses/actor_loss";
+
+    /// Every name, in the order of a record's fields (the columns of a CSV export).
+    pub const ALL: [&str; 12] = [
+        STEP,
+        REWARD,
+        REWARD_MEAN,
+        REWARD_WINDOW,
+        COVERAGE,
+        COLLISIONS_PER_1K,
+        TURN_FRACTION,
+        DISTANCE,
+        SPS,
+        EPSILON,
+        TD_LOSS,
+        ACTOR_LOSS,
+    ];
 }
 
 /// One line of `metrics.jsonl`.
@@ -251,20 +267,14 @@ mod tests {
             now_s: 0.0,
         }))
         .unwrap();
-        for name in [
-            names::STEP,
-            names::REWARD,
-            names::REWARD_MEAN,
-            names::REWARD_WINDOW,
-            names::COVERAGE,
-            names::COLLISIONS_PER_1K,
-            names::TURN_FRACTION,
-            names::DISTANCE,
-            names::SPS,
-            names::EPSILON,
-            names::TD_LOSS,
-            names::ACTOR_LOSS,
-        ] {
+        let keys: Vec<&str> = json
+            .as_object()
+            .unwrap()
+            .keys()
+            .map(String::as_str)
+            .collect();
+        assert_eq!(keys.len(), names::ALL.len(), "{json}");
+        for name in names::ALL {
             assert!(json.get(name).is_some(), "missing {name} in {json}");
         }
     }

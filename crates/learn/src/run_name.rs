@@ -3,7 +3,7 @@
 
 use std::time::{SystemTime, UNIX_EPOCH};
 
-use mdrl_learn::{Algorithm, RunConfig};
+use crate::{Algorithm, RunConfig};
 
 /// The name of a new run of `config` with world name `world`, started now.
 pub fn run_name(config: &RunConfig, world: &str) -> String {

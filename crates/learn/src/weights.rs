@@ -103,6 +103,25 @@ pub(crate) fn load_module<M: Module>(
         .map_err(|e| WeightsError(format!("{what} does not fit the network: {e}")))
 }
 
+/// The header of a weights container, checked against what this build reads.
+fn checked_header(container: &Container) -> Result<WeightsHeader, WeightsError> {
+    let header: WeightsHeader = serde_json::from_slice(container.get("header")?)
+        .map_err(|e| WeightsError(format!("header: {e}")))?;
+    if header.format != WEIGHTS_FORMAT {
+        return Err(WeightsError(format!(
+            "weights format {} is not the supported {WEIGHTS_FORMAT}",
+            header.format
+        )));
+    }
+    if !(1..=MAX_STACK_FRAMES).contains(&header.stack_frames) {
+        return Err(WeightsError(format!(
+            "header: stack_frames {} is outside 1 to {MAX_STACK_FRAMES}",
+            header.stack_frames
+        )));
+    }
+    Ok(header)
+}
+
 impl Policy {
     /// The current policy of a training agent.
     pub fn from_agent(agent: &Agent, header: WeightsHeader, device: &Device) -> Self {
@@ -117,23 +136,17 @@ impl Policy {
         }
     }
 
+    /// Reads only the header of a weights file (what a model list shows), without building
+    /// the networks.
+    pub fn read_header(bytes: &[u8]) -> Result<WeightsHeader, WeightsError> {
+        let container = Container::from_bytes(bytes, WEIGHTS_MAGIC)?;
+        checked_header(&container)
+    }
+
     /// Reads a weights file's bytes onto `device`.
     pub fn from_bytes(bytes: &[u8], device: &Device) -> Result<Self, WeightsError> {
         let container = Container::from_bytes(bytes, WEIGHTS_MAGIC)?;
-        let header: WeightsHeader = serde_json::from_slice(container.get("header")?)
-            .map_err(|e| WeightsError(format!("header: {e}")))?;
-        if header.format != WEIGHTS_FORMAT {
-            return Err(WeightsError(format!(
-                "weights format {} is not the supported {WEIGHTS_FORMAT}",
-                header.format
-            )));
-        }
-        if !(1..=MAX_STACK_FRAMES).contains(&header.stack_frames) {
-            return Err(WeightsError(format!(
-                "header: stack_frames {} is outside 1 to {MAX_STACK_FRAMES}",
-                header.stack_frames
-            )));
-        }
+        let header = checked_header(&container)?;
         let n = header.stack_frames;
         let net = match header.algorithm {
             Algorithm::Dqn => PolicyNet::Dqn(load_module(

@@ -1,0 +1,72 @@
+//! The router: the API under `/api`, and the page, its assets, the worlds and the shipped
+//! models from the same origin. Every API route has a body limit and a timeout except the
+//! event stream, which lives as long as its run. `GET /api/openapi.json` documents exactly the
+//! routes registered here (a test checks both ways).
+
+use std::time::Duration;
+
+use axum::Router;
+use axum::extract::DefaultBodyLimit;
+use axum::http::{StatusCode, Uri};
+use axum::response::{IntoResponse, Response};
+use axum::routing::{get, post};
+use tower_http::services::{ServeDir, ServeFile};
+use tower_http::timeout::TimeoutLayer;
+
+use crate::error::ApiError;
+use crate::routes::{events, health, metrics, models, openapi, presets, runs, weights, worlds};
+use crate::state::AppState;
+
+/// The largest request body accepted (a run config is about 2 KB).
+pub const BODY_LIMIT_BYTES: usize = 64 * 1024;
+
+/// How long any API request other than the event stream may take.
+pub const REQUEST_TIMEOUT: Duration = Duration::from_secs(30);
+
+/// The whole application.
+pub fn app(state: AppState) -> Router {
+    let api = Router::new()
+        .route("/api/health", get(health::health))
+        .route("/api/worlds", get(worlds::list))
+        .route("/api/worlds/{name}", get(worlds::get))
+        .route("/api/presets", get(presets::list))
+        .route("/api/runs", get(runs::list).post(runs::create))
+        .route("/api/runs/{id}", get(runs::get).delete(runs::delete))
+        .route("/api/runs/{id}/metrics", get(metrics::get))
+        .route("/api/runs/{id}/stop", post(runs::stop))
+        .route("/api/runs/{id}/resume", post(runs::resume))
+        .route("/api/runs/{id}/weights", get(weights::get))
+        .route("/api/models", get(models::list))
+        .route("/api/openapi.json", get(openapi::document))
+        .layer(DefaultBodyLimit::max(BODY_LIMIT_BYTES))
+        .layer(TimeoutLayer::with_status_code(
+            StatusCode::REQUEST_TIMEOUT,
+            REQUEST_TIMEOUT,
+        ));
+    let stream = Router::new().route("/api/runs/{id}/events", get(events::stream));
+    let site = &state.site;
+    let files = Router::new()
+        .route_service("/", ServeFile::new(site.root.join("index.html")))
+        .route_service("/index.html", ServeFile::new(site.root.join("index.html")))
+        .nest_service("/web", ServeDir::new(&site.web))
+        .nest_service("/worlds", ServeDir::new(&site.worlds));
+    Router::new()
+        .merge(api)
+        .merge(stream)
+        .merge(files)
+        .fallback(not_found)
+        .with_state(state)
+}
+
+/// Unknown paths: a JSON error under `/api`, plain text elsewhere.
+async fn not_found(uri: Uri) -> Response {
+    if uri.path().starts_with("/api") {
+        ApiError::with_status(
+            StatusCode::NOT_FOUND,
+            "no such API route (see /api/openapi.json)",
+        )
+        .into_response()
+    } else {
+        (StatusCode::NOT_FOUND, "not found").into_response()
+    }
+}

@@ -1,0 +1,73 @@
+//! `GET /api/runs/{id}/events`: Server-Sent Events of one run. First a `status` event with
+//! where the run stands, then `progress` events (at most a few per second, set by the runner)
+//! and a `status` event at every change. A client too slow to keep up gets a `lagged` event
+//! saying how many it missed, and the stream goes on. The stream ends after a status that
+//! ends training (stopped, finished, failed, interrupted), or when the server shuts down.
+
+use std::convert::Infallible;
+
+use axum::extract::{Path, State};
+use axum::response::sse::{Event, KeepAlive, Sse};
+use futures_util::stream::{self, Stream};
+use tokio::sync::broadcast::error::RecvError;
+
+use crate::error::ApiResult;
+use crate::events::RunEvent;
+use crate::names::checked;
+use crate::run_status::RunStatus;
+use crate::state::AppState;
+
+fn sse(event: &RunEvent) -> Event {
+    Event::default().event(event.name()).data(event.data())
+}
+
+fn ends_stream(event: &RunEvent) -> bool {
+    matches!(event, RunEvent::Status { status, .. } if !status.is_active())
+}
+
+/// The event stream.
+pub async fn stream(
+    State(state): State<AppState>,
+    Path(id): Path<String>,
+) -> ApiResult<Sse<impl Stream<Item = Result<Event, Infallible>>>> {
+    let id = checked("id", &id)?;
+    let (run, receiver) = state.runner.subscribe(id)?;
+    let first = RunEvent::Status {
+        status: run.status,
+        step: run.step,
+        error: run.error,
+    };
+    let done = run.status != RunStatus::Queued && run.status != RunStatus::Running;
+    let shutdown = state.shutdown.clone();
+    // State: (receiver, first event still to send, stream over).
+    let events = stream::unfold(
+        (receiver, Some(first), done, shutdown),
+        |(mut receiver, first, over, mut shutdown)| async move {
+            if let Some(first) = first {
+                let event = sse(&first);
+                return Some((Ok(event), (receiver, None, over, shutdown)));
+            }
+            if over || *shutdown.borrow() {
+                return None;
+            }
+            let next = tokio::select! {
+                next = receiver.recv() => next,
+                _ = shutdown.changed() => return None,
+            };
+            match next {
+                Ok(event) => {
+                    let over = ends_stream(&event);
+                    Some((Ok(sse(&event)), (receiver, None, over, shutdown)))
+                }
+                Err(RecvError::Lagged(missed)) => {
+                    let event = Event::default()
+                        .event("lagged")
+                        .data(serde_json::json!({ "missed": missed }).to_string());
+                    Some((Ok(event), (receiver, None, false, shutdown)))
+                }
+                Err(RecvError::Closed) => None,
+            }
+        },
+    );
+    Ok(Sse::new(events).keep_alive(KeepAlive::default()))
+}

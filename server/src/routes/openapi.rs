@@ -1,0 +1,203 @@
+//! `GET /api/openapi.json`: an OpenAPI 3.1 document of every API route. Written by hand, so it
+//! says what each route means; a test checks it against the routes the router really serves.
+
+use axum::Json;
+use serde_json::{Value, json};
+
+fn error_response(description: &str) -> Value {
+    json!({
+        "description": description,
+        "content": { "application/json": { "schema": { "$ref": "#/components/schemas/Error" } } }
+    })
+}
+
+fn json_response(description: &str, schema: Value) -> Value {
+    json!({ "description": description, "content": { "application/json": { "schema": schema } } })
+}
+
+fn id_parameter() -> Value {
+    json!({
+        "name": "id", "in": "path", "required": true,
+        "description": "A run id: letters, digits, '_', '-', '.', starting with a letter or digit",
+        "schema": { "type": "string", "pattern": "^[A-Za-z0-9][A-Za-z0-9_.-]{0,99}$" }
+    })
+}
+
+fn run_ref() -> Value {
+    json!({ "$ref": "#/components/schemas/Run" })
+}
+
+/// The document.
+pub fn openapi() -> Value {
+    let not_found = error_response("No run with that id");
+    let bad_id = error_response("The id is not a valid id");
+    let conflict = error_response("The run's status does not allow it");
+    json!({
+        "openapi": "3.1.0",
+        "info": {
+            "title": "mdrl",
+            "version": env!("CARGO_PKG_VERSION"),
+            "description": "Training runs of memory-based deep RL for robot exploration (DQN and pixel DDPG), their live progress, metrics and weights."
+        },
+        "paths": {
+            "/api/health": { "get": {
+                "summary": "Liveness and version",
+                "responses": { "200": json_response("The server is up", json!({ "type": "object", "properties": { "status": { "type": "string" }, "version": { "type": "string" } } })) }
+            }},
+            "/api/worlds": { "get": {
+                "summary": "The shipped worlds",
+                "responses": { "200": json_response("Name, description, floor size and shape count of each", json!({ "type": "array", "items": { "type": "object" } })) }
+            }},
+            "/api/worlds/{name}": { "get": {
+                "summary": "One shipped world with its full geometry (floor, start pose, shapes)",
+                "parameters": [{ "name": "name", "in": "path", "required": true, "schema": { "type": "string" } }],
+                "responses": {
+                    "200": json_response("The world, in the format of worlds/README.md", json!({ "type": "object" })),
+                    "400": error_response("Not a valid world name"),
+                    "404": error_response("No shipped world by that name")
+                }
+            }},
+            "/api/presets": { "get": {
+                "summary": "The paper's run presets (dqn-n1, dqn-n5, dqn-n8, ddpg) as full run configs",
+                "responses": { "200": json_response("Name and config of each", json!({ "type": "array", "items": { "type": "object", "properties": { "name": { "type": "string" }, "config": { "$ref": "#/components/schemas/RunConfig" } } } })) }
+            }},
+            "/api/runs": {
+                "get": {
+                    "summary": "Every run with its status, step, last metrics and config",
+                    "responses": { "200": json_response("The runs", json!({ "type": "array", "items": run_ref() })) }
+                },
+                "post": {
+                    "summary": "Start a run from a run config: the preset it names (dqn-n8 if none) with the given fields over it",
+                    "requestBody": { "required": true, "content": { "application/json": { "schema": { "$ref": "#/components/schemas/RunConfig" } } } },
+                    "responses": {
+                        "201": {
+                            "description": "Created and queued",
+                            "headers": { "Location": { "schema": { "type": "string" }, "description": "/api/runs/{id}" } },
+                            "content": { "application/json": { "schema": run_ref() } }
+                        },
+                        "400": error_response("Malformed JSON, a wrong type, an unknown or out-of-range field, an unknown world; `field` names it"),
+                        "413": error_response("The body is over 64 KiB"),
+                        "415": error_response("The body is not application/json"),
+                        "503": error_response("The server is shutting down")
+                    }
+                }
+            },
+            "/api/runs/{id}": {
+                "get": {
+                    "summary": "One run",
+                    "parameters": [id_parameter()],
+                    "responses": { "200": json_response("The run", run_ref()), "400": bad_id.clone(), "404": not_found.clone() }
+                },
+                "delete": {
+                    "summary": "Delete a run that is neither running nor queued, with all its files",
+                    "parameters": [id_parameter()],
+                    "responses": { "204": { "description": "Deleted" }, "400": bad_id.clone(), "404": not_found.clone(), "409": conflict.clone() }
+                }
+            },
+            "/api/runs/{id}/metrics": { "get": {
+                "summary": "The run's metric series, one record per window, with the stable metric names",
+                "parameters": [
+                    id_parameter(),
+                    { "name": "from", "in": "query", "schema": { "type": "integer", "minimum": 0 }, "description": "Only records at or after this step" },
+                    { "name": "format", "in": "query", "schema": { "type": "string", "enum": ["json", "csv"] } }
+                ],
+                "responses": {
+                    "200": {
+                        "description": "The records",
+                        "content": {
+                            "application/json": { "schema": { "type": "array", "items": { "$ref": "#/components/schemas/MetricRecord" } } },
+                            "text/csv": { "schema": { "type": "string" } }
+                        }
+                    },
+                    "400": error_response("A bad id, `from` or `format`, or an unknown query parameter"),
+                    "404": not_found.clone()
+                }
+            }},
+            "/api/runs/{id}/events": { "get": {
+                "summary": "Server-Sent Events: `status` first and at every change, `progress` at a bounded rate, `lagged` when a slow client missed some. Ends after a status that ends training.",
+                "parameters": [id_parameter()],
+                "responses": {
+                    "200": { "description": "An event stream", "content": { "text/event-stream": { "schema": { "type": "string" } } } },
+                    "400": bad_id.clone(),
+                    "404": not_found.clone()
+                }
+            }},
+            "/api/runs/{id}/stop": { "post": {
+                "summary": "Stop a run: a running run checkpoints, then reports `stopped`; a queued run leaves the queue",
+                "parameters": [id_parameter()],
+                "responses": {
+                    "200": json_response("Stopped (it was queued)", run_ref()),
+                    "202": json_response("Stopping (it checkpoints first)", run_ref()),
+                    "400": bad_id.clone(), "404": not_found.clone(), "409": conflict.clone()
+                }
+            }},
+            "/api/runs/{id}/resume": { "post": {
+                "summary": "Queue a stopped, failed or interrupted run to continue from its last checkpoint",
+                "parameters": [id_parameter()],
+                "responses": { "200": json_response("Queued", run_ref()), "400": bad_id.clone(), "404": not_found.clone(), "409": conflict, "503": error_response("The server is shutting down") }
+            }},
+            "/api/runs/{id}/weights": { "get": {
+                "summary": "The run's latest inference weights (weights.mdrl), the format the browser and the robot load",
+                "parameters": [id_parameter()],
+                "responses": {
+                    "200": { "description": "The weights file", "content": { "application/octet-stream": { "schema": { "type": "string", "format": "binary" } } } },
+                    "400": bad_id,
+                    "404": error_response("No such run, or no checkpoint yet")
+                }
+            }},
+            "/api/models": { "get": {
+                "summary": "Models the viewer can load: shipped weights and finished runs",
+                "responses": { "200": json_response("Name, source, URL and weights header of each", json!({ "type": "array", "items": { "type": "object" } })) }
+            }},
+            "/api/openapi.json": { "get": {
+                "summary": "This document",
+                "responses": { "200": json_response("OpenAPI 3.1", json!({ "type": "object" })) }
+            }}
+        },
+        "components": { "schemas": {
+            "Error": {
+                "type": "object",
+                "required": ["error", "field"],
+                "properties": {
+                    "error": { "type": "string", "description": "What was wrong" },
+                    "field": { "type": ["string", "null"], "description": "The field at fault, as a dotted path (memory.stack_frames), or null" }
+                }
+            },
+            "RunConfig": {
+                "type": "object",
+                "description": "Every hyperparameter of a run (see GET /api/presets for complete examples). Unknown fields are refused.",
+                "properties": {
+                    "preset": { "type": "string", "enum": mdrl_learn::PRESETS },
+                    "algorithm": { "type": "string", "enum": ["dqn", "ddpg"] },
+                    "world": { "type": "string" },
+                    "seed": { "type": "integer", "minimum": 0 },
+                    "steps": { "type": "integer", "minimum": 1 },
+                    "memory": { "type": "object", "properties": { "stack_frames": { "type": "integer", "minimum": 1, "maximum": 16 }, "replay_capacity": { "type": "integer", "minimum": 1 } } }
+                }
+            },
+            "MetricRecord": {
+                "type": "object",
+                "properties": mdrl_learn::metric_names::ALL.iter().map(|name| (name.to_string(), json!({ "type": ["number", "null"] }))).collect::<serde_json::Map<String, Value>>()
+            },
+            "Run": {
+                "type": "object",
+                "properties": {
+                    "id": { "type": "string" },
+                    "status": { "type": "string", "enum": ["queued", "running", "stopped", "finished", "failed", "interrupted"] },
+                    "step": { "type": "integer" },
+                    "steps": { "type": "integer" },
+                    "error": { "type": ["string", "null"] },
+                    "created_unix_s": { "type": "integer" },
+                    "updated_unix_s": { "type": "integer" },
+                    "last_metrics": { "oneOf": [{ "$ref": "#/components/schemas/MetricRecord" }, { "type": "null" }] },
+                    "config": { "$ref": "#/components/schemas/RunConfig" }
+                }
+            }
+        }}
+    })
+}
+
+/// Serves the document.
+pub async fn document() -> Json<Value> {
+    Json(openapi())
+}

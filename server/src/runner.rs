@@ -1,0 +1,496 @@
+//! The runner: training runs on dedicated OS threads (never on the async workers), a queue
+//! with a fixed number of concurrent runs, and the in-memory view of every run that the routes
+//! answer from. Each state change is written to the run's `status.json` before it is
+//! announced, so what a client sees is what a restart would find.
+
+use std::collections::{BTreeMap, HashMap, VecDeque};
+use std::sync::atomic::{AtomicU8, Ordering};
+use std::sync::{Arc, Mutex, RwLock};
+use std::thread::JoinHandle;
+use std::time::{Duration, Instant};
+
+use mdrl_learn::{Job, JobError, MetricRecord, RunConfig, cpu_device};
+use mdrl_sim::{SimBody, SimConfig};
+use serde::Serialize;
+use tokio::sync::broadcast;
+
+use crate::error::ApiError;
+use crate::events::{Progress, RunEvent};
+use crate::run_status::{RunStatus, StatusFile, unix_now};
+use crate::run_store::{RunStore, StoredRun};
+
+/// Events a slow follower may fall behind by before it is told it lagged.
+const EVENT_BUFFER: usize = 64;
+
+/// What a stop flag asks of a training thread.
+const KEEP_GOING: u8 = 0;
+const STOP_REQUESTED: u8 = 1;
+const SHUTTING_DOWN: u8 = 2;
+
+/// A run as the API shows it.
+#[derive(Debug, Clone, Serialize)]
+pub struct RunSummary {
+    /// The run's id.
+    pub id: String,
+    /// Its status.
+    pub status: RunStatus,
+    /// Steps taken.
+    pub step: u64,
+    /// Its step budget.
+    pub steps: u64,
+    /// Why it failed, if it did.
+    pub error: Option<String>,
+    /// When it was created (seconds since 1970, UTC).
+    pub created_unix_s: u64,
+    /// When its status last changed.
+    pub updated_unix_s: u64,
+    /// The last metrics window it recorded.
+    pub last_metrics: Option<MetricRecord>,
+    /// Its full run config.
+    pub config: RunConfig,
+}
+
+struct RunEntry {
+    summary: RunSummary,
+    events: broadcast::Sender<RunEvent>,
+}
+
+struct Active {
+    stop: Arc<AtomicU8>,
+    thread: Option<JoinHandle<()>>,
+}
+
+#[derive(Default)]
+struct Control {
+    queue: VecDeque<String>,
+    active: HashMap<String, Active>,
+    shutting_down: bool,
+}
+
+struct Inner {
+    store: RunStore,
+    runs: RwLock<BTreeMap<String, RunEntry>>,
+    control: Mutex<Control>,
+    max_concurrent: usize,
+    progress_interval: Duration,
+}
+
+/// Training runs and their queue. Cheap to clone; all clones share one runner.
+#[derive(Clone)]
+pub struct Runner {
+    inner: Arc<Inner>,
+}
+
+impl Runner {
+    /// A runner over `store`, with the runs read back from disk (those cut off by a crash are
+    /// marked interrupted), running at most `max_concurrent` runs at once and sending progress
+    /// at most once per `progress_interval`.
+    pub fn new(
+        store: RunStore,
+        max_concurrent: usize,
+        progress_interval: Duration,
+    ) -> std::io::Result<Self> {
+        let mut runs = BTreeMap::new();
+        for stored in store.recover()? {
+            let metrics = mdrl_learn::run_dir::RunDir::existing(&store.dir(&stored.id))
+                .and_then(|dir| dir.read_metrics())
+                .unwrap_or_default();
+            let entry = entry_from(stored, metrics.last().cloned());
+            runs.insert(entry.summary.id.clone(), entry);
+        }
+        Ok(Self {
+            inner: Arc::new(Inner {
+                store,
+                runs: RwLock::new(runs),
+                control: Mutex::new(Control::default()),
+                max_concurrent: max_concurrent.max(1),
+                progress_interval,
+            }),
+        })
+    }
+
+    /// The store the runs live in.
+    pub fn store(&self) -> &RunStore {
+        &self.inner.store
+    }
+
+    /// Every run, oldest id first.
+    pub fn list(&self) -> Vec<RunSummary> {
+        let runs = self.inner.runs.read().expect("runs lock");
+        runs.values().map(|e| e.summary.clone()).collect()
+    }
+
+    /// One run.
+    pub fn get(&self, id: &str) -> Result<RunSummary, ApiError> {
+        let runs = self.inner.runs.read().expect("runs lock");
+        runs.get(id)
+            .map(|e| e.summary.clone())
+            .ok_or_else(|| not_found(id))
+    }
+
+    /// The run's current state and a receiver of its later events, taken together so that no
+    /// event falls between them.
+    pub fn subscribe(
+        &self,
+        id: &str,
+    ) -> Result<(RunSummary, broadcast::Receiver<RunEvent>), ApiError> {
+        let runs = self.inner.runs.read().expect("runs lock");
+        let entry = runs.get(id).ok_or_else(|| not_found(id))?;
+        Ok((entry.summary.clone(), entry.events.subscribe()))
+    }
+
+    /// Creates a run of `config` (already validated, its world a shipped one) and queues it.
+    pub fn create(
+        &self,
+        config: RunConfig,
+        world: &mdrl_sim::World,
+    ) -> Result<RunSummary, ApiError> {
+        if self.control().shutting_down {
+            return Err(ApiError::shutting_down());
+        }
+        let id = {
+            // One writer at a time picks ids, so two requests in the same second differ.
+            let runs = self.inner.runs.write().expect("runs lock");
+            let id = self.inner.store.new_id(&config, world);
+            let status = self
+                .inner
+                .store
+                .create(&id, &config)
+                .map_err(|e| ApiError::internal(format!("creating run {id}: {e}")))?;
+            drop(runs);
+            let entry = entry_from(
+                StoredRun {
+                    id: id.clone(),
+                    status,
+                    config,
+                },
+                None,
+            );
+            self.inner
+                .runs
+                .write()
+                .expect("runs lock")
+                .insert(id.clone(), entry);
+            id
+        };
+        tracing::info!("run {id} created");
+        self.control().queue.push_back(id.clone());
+        Inner::pump(&self.inner);
+        self.get(&id)
+    }
+
+    /// Asks a running run to stop (it checkpoints first, then reports `stopped`), or takes a
+    /// queued one off the queue.
+    pub fn stop(&self, id: &str) -> Result<RunSummary, ApiError> {
+        let status = self.get(id)?.status;
+        let mut control = self.control();
+        if let Some(active) = control.active.get(id) {
+            active.stop.store(STOP_REQUESTED, Ordering::SeqCst);
+            drop(control);
+            return self.get(id);
+        }
+        if let Some(at) = control.queue.iter().position(|q| q == id) {
+            control.queue.remove(at);
+            drop(control);
+            self.inner.set_status(id, RunStatus::Stopped, None);
+            return self.get(id);
+        }
+        Err(ApiError::conflict(format!(
+            "run {id} is {}, not running or queued",
+            status.as_str()
+        )))
+    }
+
+    /// Queues a stopped, failed or interrupted run to continue from its last checkpoint.
+    pub fn resume(&self, id: &str) -> Result<RunSummary, ApiError> {
+        let status = self.get(id)?.status;
+        if !status.can_resume() {
+            return Err(ApiError::conflict(format!(
+                "run {id} is {}; only stopped, failed or interrupted runs resume",
+                status.as_str()
+            )));
+        }
+        {
+            let mut control = self.control();
+            if control.shutting_down {
+                return Err(ApiError::shutting_down());
+            }
+            if control.active.contains_key(id) || control.queue.iter().any(|q| q == id) {
+                return Err(ApiError::conflict(format!("run {id} is already queued")));
+            }
+            control.queue.push_back(id.to_string());
+        }
+        self.inner.set_status(id, RunStatus::Queued, None);
+        Inner::pump(&self.inner);
+        self.get(id)
+    }
+
+    /// Deletes a run that is neither running nor queued, with its directory.
+    pub fn delete(&self, id: &str) -> Result<(), ApiError> {
+        let control = self.control();
+        let mut runs = self.inner.runs.write().expect("runs lock");
+        let entry = runs.get(id).ok_or_else(|| not_found(id))?;
+        if entry.summary.status.is_active() || control.active.contains_key(id) {
+            return Err(ApiError::conflict(format!(
+                "run {id} is {}; stop it before deleting it",
+                entry.summary.status.as_str()
+            )));
+        }
+        self.inner
+            .store
+            .delete(id)
+            .map_err(|e| ApiError::internal(format!("deleting run {id}: {e}")))?;
+        runs.remove(id);
+        tracing::info!("run {id} deleted");
+        Ok(())
+    }
+
+    /// Starts the shutdown: no new runs, queued runs become interrupted, running runs are
+    /// asked to checkpoint and end as interrupted. [`Runner::join`] waits for them.
+    pub fn begin_shutdown(&self) {
+        let queued: Vec<String> = {
+            let mut control = self.control();
+            control.shutting_down = true;
+            for active in control.active.values() {
+                active.stop.store(SHUTTING_DOWN, Ordering::SeqCst);
+            }
+            control.queue.drain(..).collect()
+        };
+        for id in queued {
+            self.inner.set_status(&id, RunStatus::Interrupted, None);
+        }
+    }
+
+    /// Waits for every training thread to end (after [`Runner::begin_shutdown`], each ends
+    /// with a checkpoint).
+    pub fn join(&self) {
+        loop {
+            let thread = {
+                let mut control = self.control();
+                control
+                    .active
+                    .values_mut()
+                    .find_map(|active| active.thread.take())
+            };
+            match thread {
+                Some(thread) => {
+                    let _ = thread.join();
+                }
+                None => break,
+            }
+        }
+    }
+
+    /// Whether any run is training now.
+    pub fn any_running(&self) -> bool {
+        !self.control().active.is_empty()
+    }
+
+    fn control(&self) -> std::sync::MutexGuard<'_, Control> {
+        self.inner.control.lock().expect("control lock")
+    }
+}
+
+fn not_found(id: &str) -> ApiError {
+    ApiError::not_found("id", format!("no run with id \"{id}\""))
+}
+
+fn entry_from(stored: StoredRun, last_metrics: Option<MetricRecord>) -> RunEntry {
+    let (events, _) = broadcast::channel(EVENT_BUFFER);
+    RunEntry {
+        summary: RunSummary {
+            id: stored.id,
+            status: stored.status.status,
+            step: stored.status.step,
+            steps: stored.config.steps,
+            error: stored.status.error,
+            created_unix_s: stored.status.created_unix_s,
+            updated_unix_s: stored.status.updated_unix_s,
+            last_metrics,
+            config: stored.config,
+        },
+        events,
+    }
+}
+
+/// How a training thread ended without an error.
+enum Ended {
+    Finished,
+    Stopped,
+    ShutDown,
+}
+
+impl Inner {
+    /// Starts queued runs while there are free slots.
+    fn pump(inner: &Arc<Inner>) {
+        let mut control = inner.control.lock().expect("control lock");
+        while !control.shutting_down && control.active.len() < inner.max_concurrent {
+            let Some(id) = control.queue.pop_front() else {
+                break;
+            };
+            let stop = Arc::new(AtomicU8::new(KEEP_GOING));
+            let thread = {
+                let (inner, id, stop) = (inner.clone(), id.clone(), stop.clone());
+                std::thread::Builder::new()
+                    .name(format!("run {id}"))
+                    .spawn(move || run_thread(inner, id, stop))
+            };
+            match thread {
+                Ok(thread) => {
+                    control.active.insert(
+                        id,
+                        Active {
+                            stop,
+                            thread: Some(thread),
+                        },
+                    );
+                }
+                Err(e) => {
+                    drop(control);
+                    tracing::error!("cannot start a thread for run {id}: {e}");
+                    inner.set_status(&id, RunStatus::Failed, Some(format!("no thread: {e}")));
+                    control = inner.control.lock().expect("control lock");
+                }
+            }
+        }
+    }
+
+    /// Writes and announces a status change.
+    fn set_status(&self, id: &str, status: RunStatus, error: Option<String>) {
+        let mut runs = self.runs.write().expect("runs lock");
+        let Some(entry) = runs.get_mut(id) else {
+            return;
+        };
+        let summary = &mut entry.summary;
+        summary.status = status;
+        summary.error = error.clone();
+        summary.updated_unix_s = unix_now();
+        let file = StatusFile {
+            status,
+            step: summary.step,
+            error: error.clone(),
+            created_unix_s: summary.created_unix_s,
+            updated_unix_s: summary.updated_unix_s,
+        };
+        if let Err(e) = self.store.write_status(id, &file) {
+            tracing::error!("writing the status of run {id}: {e}");
+        }
+        tracing::info!("run {id}: {} at step {}", status.as_str(), summary.step);
+        let _ = entry.events.send(RunEvent::Status {
+            status,
+            step: summary.step,
+            error,
+        });
+    }
+
+    fn update(&self, id: &str, step: u64, record: Option<MetricRecord>) {
+        let mut runs = self.runs.write().expect("runs lock");
+        if let Some(entry) = runs.get_mut(id) {
+            entry.summary.step = step;
+            if record.is_some() {
+                entry.summary.last_metrics = record;
+            }
+        }
+    }
+
+    fn publish(&self, id: &str, progress: Progress) {
+        let runs = self.runs.read().expect("runs lock");
+        if let Some(entry) = runs.get(id) {
+            let _ = entry.events.send(RunEvent::Progress(progress));
+        }
+    }
+}
+
+/// The body of a training thread: train, then record how it ended and free the slot.
+fn run_thread(inner: Arc<Inner>, id: String, stop: Arc<AtomicU8>) {
+    let outcome =
+        std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| train(&inner, &id, &stop)));
+    let (status, error) = match outcome {
+        Ok(Ok(Ended::Finished)) => (RunStatus::Finished, None),
+        Ok(Ok(Ended::Stopped)) => (RunStatus::Stopped, None),
+        Ok(Ok(Ended::ShutDown)) => (RunStatus::Interrupted, None),
+        Ok(Err(e)) => {
+            tracing::error!("run {id} failed: {e}");
+            (RunStatus::Failed, Some(e.to_string()))
+        }
+        Err(_) => {
+            tracing::error!("run {id}: its training thread panicked");
+            (
+                RunStatus::Failed,
+                Some("the training thread panicked".into()),
+            )
+        }
+    };
+    inner.set_status(&id, status, error);
+    inner
+        .control
+        .lock()
+        .expect("control lock")
+        .active
+        .remove(&id);
+    Inner::pump(&inner);
+}
+
+/// The paper's loop for one run (through [`Job`], which keeps metrics and checkpoints on
+/// disk), watching the stop flag between steps.
+fn train(inner: &Inner, id: &str, stop: &AtomicU8) -> Result<Ended, JobError> {
+    let dir = inner.store.dir(id);
+    let make_body = |config: &RunConfig| {
+        let world = mdrl_sim::shipped::world(&config.world)
+            .ok_or_else(|| {
+                JobError::Config(mdrl_core::ConfigError::new("world", "not a shipped world"))
+            })?
+            .map_err(|e| JobError::Config(mdrl_core::ConfigError::new("world", e.to_string())))?;
+        SimBody::new(world, SimConfig::default(), config.seed)
+            .map_err(|e| JobError::Config(mdrl_core::ConfigError::new("world", e.to_string())))
+    };
+    let mut job = Job::resume(&dir, make_body, &cpu_device())?;
+    inner.update(id, job.steps(), None);
+    inner.set_status(id, RunStatus::Running, None);
+    let started = Instant::now();
+    let first_step = job.steps();
+    let mut last_sent: Option<Instant> = None;
+    let mut last_record: Option<MetricRecord> = None;
+    while !job.is_finished() {
+        match stop.load(Ordering::SeqCst) {
+            STOP_REQUESTED => {
+                job.save()?;
+                return Ok(Ended::Stopped);
+            }
+            SHUTTING_DOWN => {
+                job.save()?;
+                return Ok(Ended::ShutDown);
+            }
+            _ => {}
+        }
+        let report = job.step(started.elapsed().as_secs_f64())?;
+        if report.record.is_some() {
+            last_record = report.record.clone();
+            inner.update(id, job.steps(), report.record);
+        }
+        let due = last_sent.is_none_or(|t| t.elapsed() >= inner.progress_interval);
+        if due || job.is_finished() {
+            let elapsed = started.elapsed().as_secs_f64().max(1e-9);
+            let sps = (job.steps() - first_step) as f64 / elapsed;
+            let steps = job.trainer().config().steps;
+            inner.update(id, job.steps(), None);
+            inner.publish(
+                id,
+                Progress {
+                    step: job.steps(),
+                    steps,
+                    sps,
+                    eta_s: if sps > 0.0 {
+                        (steps - job.steps()) as f64 / sps
+                    } else {
+                        0.0
+                    },
+                    metrics: last_record.clone(),
+                    exploration: job.trainer().exploration(),
+                },
+            );
+            last_sent = Some(Instant::now());
+        }
+    }
+    Ok(Ended::Finished)
+}
