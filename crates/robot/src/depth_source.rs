@@ -17,14 +17,107 @@
 
 use core::fmt;
 use std::io::{self, Read};
+use std::sync::{Arc, Condvar, Mutex};
+use std::thread;
+use std::time::Duration;
 
-use mdrl_core::{CameraConfig, FRAME_HEIGHT, FRAME_LEN, FRAME_WIDTH};
+use mdrl_core::{CameraConfig, FRAME_HEIGHT, FRAME_LEN, FRAME_WIDTH, Pose};
 
 /// A source of depth frames.
 pub trait DepthSource {
     /// The next frame: [`FRAME_LEN`] z-depths in metres, row-major, row 0 at the top and
     /// column 0 at the left, 0.0 where invalid. Blocks until a frame is there.
     fn next_frame(&mut self) -> Result<Vec<f32>, DepthError>;
+
+    /// Tells the source where the robot believes it is, just before [`DepthSource::next_frame`].
+    /// A camera ignores it (the default); a simulated camera renders from it.
+    fn observe_pose(&mut self, _pose: Pose) {}
+}
+
+impl<S: DepthSource + ?Sized> DepthSource for Box<S> {
+    fn next_frame(&mut self) -> Result<Vec<f32>, DepthError> {
+        (**self).next_frame()
+    }
+
+    fn observe_pose(&mut self, pose: Pose) {
+        (**self).observe_pose(pose)
+    }
+}
+
+/// Keeps only the newest frame of a live stream. A camera process or a socket sends frames at
+/// its own rate (30 Hz) and the robot reads one per decision (5 Hz): reading the stream in
+/// order would fall further behind each step. A thread reads `source` as fast as it delivers;
+/// [`DepthSource::next_frame`] returns the newest frame not returned before, waiting up to
+/// `timeout` for one. A file of recorded frames wants the plain reader instead.
+pub struct LatestFrame {
+    shared: Arc<(Mutex<Latest>, Condvar)>,
+    returned: u64,
+    timeout: Duration,
+}
+
+#[derive(Default)]
+struct Latest {
+    frame: Option<Vec<f32>>,
+    count: u64,
+    error: Option<String>,
+}
+
+impl LatestFrame {
+    /// Starts reading `source` on its own thread (it ends when the stream does).
+    pub fn spawn(mut source: impl DepthSource + Send + 'static, timeout: Duration) -> Self {
+        let shared = Arc::new((Mutex::new(Latest::default()), Condvar::new()));
+        let writer = shared.clone();
+        thread::spawn(move || {
+            loop {
+                let got = source.next_frame();
+                let (lock, ready) = &*writer;
+                let mut latest = lock.lock().unwrap_or_else(|e| e.into_inner());
+                match got {
+                    Ok(frame) => {
+                        latest.frame = Some(frame);
+                        latest.count += 1;
+                        ready.notify_all();
+                    }
+                    Err(e) => {
+                        latest.error = Some(e.to_string());
+                        ready.notify_all();
+                        return;
+                    }
+                }
+                if Arc::strong_count(&writer) == 1 {
+                    return; // nobody reads any more
+                }
+            }
+        });
+        Self {
+            shared,
+            returned: 0,
+            timeout,
+        }
+    }
+}
+
+impl DepthSource for LatestFrame {
+    fn next_frame(&mut self) -> Result<Vec<f32>, DepthError> {
+        let (lock, ready) = &*self.shared;
+        let latest = lock.lock().unwrap_or_else(|e| e.into_inner());
+        let (latest, _) = ready
+            .wait_timeout_while(latest, self.timeout, |l| {
+                l.count == self.returned && l.error.is_none()
+            })
+            .unwrap_or_else(|e| e.into_inner());
+        if latest.count > self.returned {
+            self.returned = latest.count;
+            return Ok(latest.frame.clone().expect("a counted frame is kept"));
+        }
+        Err(DepthError::Io(match &latest.error {
+            Some(e) => io::Error::other(e.clone()),
+            None => io::Error::new(
+                io::ErrorKind::TimedOut,
+                format!("no depth frame within {:?}", self.timeout),
+            ),
+        }))
+    }
 }
 
 /// Why no frame could be read.

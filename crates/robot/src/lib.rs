@@ -14,16 +14,25 @@
 //!   ([`SharpCurve`]), the per-sensor Kalman filter ([`IrRangeFilter`]), and [`IrHost`], which
 //!   ties them together.
 //! - [`depth_source`]: the [`DepthSource`] seam and [`RawDepthReader`].
+//! - [`body`]: [`KobukiBody`], the real robot as a [`mdrl_core::Body`]: a thread per serial
+//!   link, hazard stops, the watchdog, odometry pose.
+//! - [`battery`]: [`BatteryGuard`], when to pause for a charge and when to resume.
+//! - [`serial`]: opening ports ([`serial::open_port`]) and pseudo-terminals for the emulator.
 //! - [`emulator`]: the Kobuki and the Arduino seen from the device side, for tests and for
 //!   running the driver against the simulator.
 #![warn(missing_docs)]
 
+pub mod battery;
+pub mod body;
 pub mod depth_source;
 pub mod emulator;
 pub mod ir;
 pub mod kobuki;
+pub mod serial;
 
-pub use depth_source::{DepthError, DepthSource, RawDepthReader};
+pub use battery::{BatteryEvent, BatteryGuard, BatteryPolicy};
+pub use body::{KobukiBody, KobukiBodyConfig, RobotStatus, StopHandle};
+pub use depth_source::{DepthError, DepthSource, LatestFrame, RawDepthReader};
 pub use ir::host::IrHost;
 pub use ir::kalman::{IrRangeFilter, Kalman1d};
 pub use ir::protocol::{IrCounts, IrError, IrLine, IrLineParser, IrReading};
