@@ -406,9 +406,15 @@ fn run_thread(inner: Arc<Inner>, id: String, stop: Arc<AtomicU8>) {
     let outcome =
         std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| train(&inner, &id, &stop)));
     let (status, error) = match outcome {
-        Ok(Ok(Ended::Finished)) => (RunStatus::Finished, None),
-        Ok(Ok(Ended::Stopped)) => (RunStatus::Stopped, None),
-        Ok(Ok(Ended::ShutDown)) => (RunStatus::Interrupted, None),
+        Ok(Ok((ended, step))) => {
+            // The status carries the step the checkpoint holds, the one a resume starts at.
+            inner.update(&id, step, None);
+            match ended {
+                Ended::Finished => (RunStatus::Finished, None),
+                Ended::Stopped => (RunStatus::Stopped, None),
+                Ended::ShutDown => (RunStatus::Interrupted, None),
+            }
+        }
         Ok(Err(e)) => {
             tracing::error!("run {id} failed: {e}");
             (RunStatus::Failed, Some(e.to_string()))
@@ -421,19 +427,18 @@ fn run_thread(inner: Arc<Inner>, id: String, stop: Arc<AtomicU8>) {
             )
         }
     };
-    inner.set_status(&id, status, error);
-    inner
-        .control
-        .lock()
-        .expect("control lock")
-        .active
-        .remove(&id);
+    {
+        // Freed and announced under one lock: whoever sees the new status can act on it.
+        let mut control = inner.control.lock().expect("control lock");
+        control.active.remove(&id);
+        inner.set_status(&id, status, error);
+    }
     Inner::pump(&inner);
 }
 
 /// The paper's loop for one run (through [`Job`], which keeps metrics and checkpoints on
 /// disk), watching the stop flag between steps.
-fn train(inner: &Inner, id: &str, stop: &AtomicU8) -> Result<Ended, JobError> {
+fn train(inner: &Inner, id: &str, stop: &AtomicU8) -> Result<(Ended, u64), JobError> {
     let dir = inner.store.dir(id);
     let make_body = |config: &RunConfig| {
         let world = mdrl_sim::shipped::world(&config.world)
@@ -455,11 +460,11 @@ fn train(inner: &Inner, id: &str, stop: &AtomicU8) -> Result<Ended, JobError> {
         match stop.load(Ordering::SeqCst) {
             STOP_REQUESTED => {
                 job.save()?;
-                return Ok(Ended::Stopped);
+                return Ok((Ended::Stopped, job.steps()));
             }
             SHUTTING_DOWN => {
                 job.save()?;
-                return Ok(Ended::ShutDown);
+                return Ok((Ended::ShutDown, job.steps()));
             }
             _ => {}
         }
@@ -492,5 +497,5 @@ fn train(inner: &Inner, id: &str, stop: &AtomicU8) -> Result<Ended, JobError> {
             last_sent = Some(Instant::now());
         }
     }
-    Ok(Ended::Finished)
+    Ok((Ended::Finished, job.steps()))
 }

@@ -1,0 +1,240 @@
+//! Handler tests of every route through `oneshot`, with every kind of bad input the issue
+//! names: each answers 4xx with `{"error", "field"}`, the server stays usable, and nothing
+//! stored changes.
+
+mod common;
+
+use axum::body::Body;
+use axum::http::{Request, StatusCode, header};
+use common::{TempDir, TestApp, short_run, snapshot};
+use serde_json::Value;
+
+#[tokio::test]
+async fn health_worlds_and_presets_answer() {
+    let data = TempDir::new("basics");
+    let app = TestApp::new(&data.0, 1);
+    let (status, health) = app.get("/api/health").await;
+    assert_eq!(
+        (status, health["status"].as_str()),
+        (StatusCode::OK, Some("ok"))
+    );
+    assert_eq!(health["version"], env!("CARGO_PKG_VERSION"));
+
+    let (status, worlds) = app.get("/api/worlds").await;
+    assert_eq!(status, StatusCode::OK);
+    let names: Vec<&str> = worlds
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|w| w["name"].as_str().unwrap())
+        .collect();
+    assert_eq!(names, ["simple", "complex", "lab"]);
+
+    let (status, complex) = app.get("/api/worlds/complex").await;
+    assert_eq!(status, StatusCode::OK);
+    let world: mdrl_sim::World = serde_json::from_value(complex).unwrap();
+    assert_eq!(world, mdrl_sim::shipped::world("complex").unwrap().unwrap());
+
+    let (status, presets) = app.get("/api/presets").await;
+    assert_eq!(status, StatusCode::OK);
+    for preset in presets.as_array().unwrap() {
+        let config: mdrl_learn::RunConfig =
+            serde_json::from_value(preset["config"].clone()).unwrap();
+        assert_eq!(
+            config,
+            mdrl_learn::RunConfig::preset(preset["name"].as_str().unwrap()).unwrap()
+        );
+    }
+    assert_eq!(presets.as_array().unwrap().len(), 4);
+}
+
+#[tokio::test]
+async fn bad_world_names_are_refused_by_name() {
+    let data = TempDir::new("worlds");
+    let app = TestApp::new(&data.0, 1);
+    let (status, body) = app.get("/api/worlds/atlantis").await;
+    assert_eq!(
+        (status, body["field"].as_str()),
+        (StatusCode::NOT_FOUND, Some("world"))
+    );
+    let (status, body) = app.get("/api/worlds/..%2Fsecret").await;
+    assert_eq!(
+        (status, body["field"].as_str()),
+        (StatusCode::BAD_REQUEST, Some("world"))
+    );
+}
+
+/// Posts `body` and expects a 400 naming `field` (or no field), with nothing stored.
+async fn refused(app: &TestApp, body: &str, field: Option<&str>) {
+    let before = snapshot(&app.data);
+    let (status, answer) = app.post_json("/api/runs", body).await;
+    assert_eq!(status, StatusCode::BAD_REQUEST, "{body} → {answer}");
+    assert_eq!(answer["field"].as_str(), field, "{body} → {answer}");
+    assert!(
+        answer["error"].as_str().is_some_and(|e| !e.is_empty()),
+        "{answer}"
+    );
+    assert_eq!(snapshot(&app.data), before, "{body} changed the data dir");
+}
+
+#[tokio::test]
+async fn bad_run_configs_are_refused_naming_the_field() {
+    let data = TempDir::new("bad-configs");
+    let app = TestApp::new(&data.0, 1);
+    refused(&app, "{\"steps\": ", None).await;
+    refused(&app, "[1, 2, 3]", None).await;
+    refused(&app, r#"{"steps": "many"}"#, Some("steps")).await;
+    refused(&app, r#"{"steps": -5}"#, Some("steps")).await;
+    refused(&app, r#"{"steps": 0}"#, Some("steps")).await;
+    refused(&app, r#"{"stepz": 100}"#, Some("stepz")).await;
+    refused(
+        &app,
+        r#"{"memory": {"stack_frames": 0}}"#,
+        Some("memory.stack_frames"),
+    )
+    .await;
+    refused(
+        &app,
+        r#"{"memory": {"stack_frames": 17}}"#,
+        Some("memory.stack_frames"),
+    )
+    .await;
+    refused(&app, r#"{"world": "atlantis"}"#, Some("world")).await;
+    refused(&app, r#"{"world": "../../etc/passwd"}"#, Some("world")).await;
+    refused(&app, r#"{"algorithm": "ppo"}"#, Some("algorithm")).await;
+    refused(&app, r#"{"preset": "dqn-n9"}"#, Some("preset")).await;
+    refused(&app, r#"{"dqn": {"gamma": 1.5}}"#, Some("dqn.gamma")).await;
+
+    let before = snapshot(&app.data);
+    let big = format!(
+        r#"{{"world": "{}"}}"#,
+        "x".repeat(mdrl_server::app::BODY_LIMIT_BYTES)
+    );
+    let (status, answer) = app.post_json("/api/runs", &big).await;
+    assert_eq!(status, StatusCode::PAYLOAD_TOO_LARGE, "{answer}");
+    assert!(answer["error"].is_string());
+
+    let request = Request::post("/api/runs")
+        .header(header::CONTENT_TYPE, "text/plain")
+        .body(Body::from(short_run(10)))
+        .unwrap();
+    let (status, bytes, _) = app.send(request).await;
+    assert_eq!(status, StatusCode::UNSUPPORTED_MEDIA_TYPE);
+    assert!(serde_json::from_slice::<Value>(&bytes).unwrap()["error"].is_string());
+    assert_eq!(snapshot(&app.data), before);
+
+    let (status, runs) = app.get("/api/runs").await;
+    assert_eq!((status, runs), (StatusCode::OK, Value::Array(vec![])));
+}
+
+#[tokio::test]
+async fn bad_and_unknown_ids_are_refused_on_every_run_route() {
+    let data = TempDir::new("ids");
+    let app = TestApp::new(&data.0, 1);
+    for (method, route) in [
+        ("GET", ""),
+        ("DELETE", ""),
+        ("GET", "/metrics"),
+        ("GET", "/events"),
+        ("POST", "/stop"),
+        ("POST", "/resume"),
+        ("GET", "/weights"),
+    ] {
+        for (id, code) in [
+            ("..%2Fx", StatusCode::BAD_REQUEST),
+            ("%2E%2E", StatusCode::BAD_REQUEST),
+            (".hidden", StatusCode::BAD_REQUEST),
+            ("no-such-run", StatusCode::NOT_FOUND),
+        ] {
+            let uri = format!("/api/runs/{id}{route}");
+            let request = Request::builder()
+                .method(method)
+                .uri(&uri)
+                .body(Body::empty())
+                .unwrap();
+            let (status, bytes, _) = app.send(request).await;
+            let body: Value = serde_json::from_slice(&bytes).unwrap_or(Value::Null);
+            assert_eq!(
+                (status, body["field"].as_str()),
+                (code, Some("id")),
+                "{method} {uri}: {body}"
+            );
+        }
+    }
+    let (status, body) = app.get("/api/no-such-route").await;
+    assert_eq!(status, StatusCode::NOT_FOUND);
+    assert!(body["error"].is_string());
+    let (status, _) = app.post("/api/health").await;
+    assert_eq!(status, StatusCode::METHOD_NOT_ALLOWED);
+}
+
+#[tokio::test]
+async fn the_page_and_the_worlds_are_served_from_the_same_origin() {
+    let data = TempDir::new("site");
+    let app = TestApp::new(&data.0, 1);
+    let (status, page, _) = app
+        .send(Request::get("/").body(Body::empty()).unwrap())
+        .await;
+    assert_eq!(status, StatusCode::OK);
+    assert!(
+        String::from_utf8_lossy(&page).contains("<html"),
+        "index.html is served at /"
+    );
+    let (status, world, _) = app
+        .send(
+            Request::get("/worlds/simple.json")
+                .body(Body::empty())
+                .unwrap(),
+        )
+        .await;
+    assert_eq!(status, StatusCode::OK);
+    assert_eq!(
+        world,
+        std::fs::read(common::site_root().join("worlds/simple.json")).unwrap()
+    );
+    for outside in [
+        "/worlds/../Cargo.toml",
+        "/worlds/%2E%2E/Cargo.toml",
+        "/web/../Cargo.toml",
+    ] {
+        let (status, body, _) = app
+            .send(Request::get(outside).body(Body::empty()).unwrap())
+            .await;
+        assert!(
+            status.is_client_error() && !String::from_utf8_lossy(&body).contains("[workspace]"),
+            "{outside} → {status}"
+        );
+    }
+}
+
+#[tokio::test]
+async fn runs_cut_off_by_a_crash_come_back_interrupted() {
+    let data = TempDir::new("recover");
+    let store = mdrl_server::RunStore::open(&data.0).unwrap();
+    let config = mdrl_learn::RunConfig::preset("dqn-n5").unwrap();
+    let mut running = store.create("was-running", &config).unwrap();
+    running.status = mdrl_server::RunStatus::Running;
+    store.write_status("was-running", &running).unwrap();
+    let mut finished = store.create("was-finished", &config).unwrap();
+    finished.status = mdrl_server::RunStatus::Finished;
+    store.write_status("was-finished", &finished).unwrap();
+    std::fs::create_dir(data.0.join("runs/half-made")).unwrap();
+
+    let app = TestApp::new(&data.0, 1);
+    let (_, runs) = app.get("/api/runs").await;
+    let statuses: Vec<(&str, &str)> = runs
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|r| (r["id"].as_str().unwrap(), r["status"].as_str().unwrap()))
+        .collect();
+    assert_eq!(
+        statuses,
+        [("was-finished", "finished"), ("was-running", "interrupted")]
+    );
+    assert_eq!(runs[1]["config"]["memory"]["stack_frames"], 5);
+    assert!(
+        data.0.join("runs/half-made").is_dir(),
+        "a stray folder is left alone"
+    );
+}
