@@ -32,6 +32,89 @@ pub enum Command {
     Plot(PlotArgs),
     /// Serve the browser demo and the training API (REST and Server-Sent Events).
     Serve(ServeArgs),
+    /// Drive a real Kobuki with trained weights at 5 Hz, optionally learning on board.
+    Robot(RobotArgs),
+    /// Be a Kobuki and the IR Arduino on pseudo-terminals, backed by the simulator.
+    Emulate(EmulateArgs),
+}
+
+#[derive(Debug, clap::Args)]
+pub struct RobotArgs {
+    /// The Kobuki's serial port (e.g. /dev/ttyUSB0, or a path `mdrl emulate` printed).
+    #[arg(long, value_name = "PORT")]
+    pub kobuki: String,
+    /// The IR Arduino's serial port (e.g. /dev/ttyACM0).
+    #[arg(long, value_name = "PORT")]
+    pub ranges: String,
+    /// Depth frames of raw little-endian u16 millimetres: a file or pipe path (read in
+    /// order), or tcp:HOST:PORT (a live stream; the newest frame is used).
+    #[arg(long, value_name = "SOURCE")]
+    pub depth: String,
+    /// Size of the depth frames, WIDTHxHEIGHT pixels.
+    #[arg(long, default_value = "640x480", value_name = "WxH",
+          value_parser = crate::commands::robot::parse_size)]
+    pub depth_size: (usize, usize),
+    /// Weights to start from (`weights.mdrl` of a run trained in simulation).
+    #[arg(long, required_unless_present = "resume")]
+    pub weights: Option<PathBuf>,
+    /// Keep learning on board (online adaptation with the replay and the same agent).
+    #[arg(long)]
+    pub learn: bool,
+    /// Data dir: the run goes to DATA/robot/kobuki__{algo}__n{n}__{seed}__{time}/.
+    #[arg(long, default_value = "data")]
+    pub data: PathBuf,
+    /// Continue a run on the robot from its checkpoint.
+    #[arg(long, value_name = "RUN_DIR")]
+    pub resume: Option<PathBuf>,
+    /// Stop after this many control steps (default: run until Ctrl-C or SIGTERM).
+    #[arg(long, allow_negative_numbers = true, value_parser = clap::value_parser!(u64).range(1..))]
+    pub steps: Option<u64>,
+    /// Exploration: ε for DQN, noise σ for DDPG (default 0 frozen; 0.1 or 0.2 learning).
+    #[arg(long, allow_negative_numbers = true)]
+    pub epsilon: Option<f32>,
+    /// Seed of the exploration and the replay sampling.
+    #[arg(long, default_value_t = 0, allow_negative_numbers = true)]
+    pub seed: u64,
+    /// Steps between checkpoints.
+    #[arg(long, default_value_t = 1000, allow_negative_numbers = true,
+          value_parser = clap::value_parser!(u64).range(1..))]
+    pub checkpoint_every: u64,
+    /// Pause for a charge below this battery voltage, volts.
+    #[arg(long, default_value_t = 14.0, allow_negative_numbers = true)]
+    pub battery_low: f32,
+    /// Resume once the battery is back at this voltage (or the charger says charged), volts.
+    #[arg(long, default_value_t = 15.5, allow_negative_numbers = true)]
+    pub battery_resume: f32,
+    /// Seconds the voltage must stay low before pausing (a dip under load is not a flat
+    /// battery).
+    #[arg(long, default_value_t = 1.0, allow_negative_numbers = true)]
+    pub battery_hold: f32,
+    /// Fault injection for tests: after this many steps the policy falls silent (the link
+    /// thread goes on, so the watchdog must stop the base) until Ctrl-C or SIGTERM.
+    #[arg(long, value_name = "STEPS")]
+    pub stall_after: Option<u64>,
+}
+
+#[derive(Debug, clap::Args)]
+pub struct EmulateArgs {
+    /// A shipped world's name, or the path of a world JSON file.
+    #[arg(long, default_value = "simple")]
+    pub world: String,
+    /// Seed of the sensor noise.
+    #[arg(long, default_value_t = 0, allow_negative_numbers = true)]
+    pub seed: u64,
+    /// Battery voltage at start, volts.
+    #[arg(long, default_value_t = 16.5, allow_negative_numbers = true)]
+    pub battery: f32,
+    /// Battery drain on its own, volts per second (default: full to 13.2 V in 3 hours).
+    #[arg(long, default_value_t = (16.5 - 13.2) / (3.0 * 3600.0), allow_negative_numbers = true)]
+    pub drain: f32,
+    /// Charging rate on the dock, volts per second (default: 13.2 V to full in 90 minutes).
+    #[arg(long, default_value_t = (16.5 - 13.2) / (1.5 * 3600.0), allow_negative_numbers = true)]
+    pub charge_rate: f32,
+    /// Local TCP port serving the depth frames (0: any free port; the log names it).
+    #[arg(long, default_value_t = 0)]
+    pub depth_port: u16,
 }
 
 #[derive(Debug, clap::Args)]

@@ -23,6 +23,8 @@ fn main() -> ExitCode {
         Command::Eval(args) => commands::eval::run(args),
         Command::Plot(args) => commands::plot::run(args),
         Command::Serve(args) => commands::serve::run(args),
+        Command::Robot(args) => commands::robot::run(args),
+        Command::Emulate(args) => commands::emulate::run(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -1,7 +1,9 @@
 //! One module per verb of the command line.
 
+pub mod emulate;
 pub mod eval;
 pub mod plot;
+pub mod robot;
 pub mod sense;
 pub mod serve;
 pub mod sim;
