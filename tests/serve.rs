@@ -1,0 +1,266 @@
+//! `mdrl serve` end to end, as a user runs it: the real binary on port 0 with a temporary data
+//! dir, spoken to over HTTP. A short DQN run is posted, followed over SSE to `finished`, its
+//! metrics fetched as JSON and CSV, its weights loaded into a policy that acts. Then the crash
+//! test: the server is killed hard mid-run, started again on the same data dir, the run is
+//! `interrupted`, resumed, and its metrics continue from the last checkpoint with no step
+//! duplicated or missing. And SIGTERM: a graceful stop checkpoints the running run.
+
+use std::io::{BufRead, BufReader};
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+
+use mdrl_learn::{MetricRecord, Policy, cpu_device};
+use serde_json::Value;
+
+struct TempDir(PathBuf);
+
+impl TempDir {
+    fn new(name: &str) -> Self {
+        let path = std::env::temp_dir().join(format!("mdrl-serve-{name}-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&path);
+        std::fs::create_dir_all(&path).unwrap();
+        Self(path)
+    }
+}
+
+impl Drop for TempDir {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.0);
+    }
+}
+
+/// A running `mdrl serve` and its base URL.
+struct Server {
+    child: Child,
+    url: String,
+}
+
+impl Server {
+    /// Starts the server on a free port and waits for the line that says where it listens.
+    fn start(data: &Path) -> Self {
+        let mut child = Command::new(env!("CARGO_BIN_EXE_mdrl"))
+            .args(["serve", "--addr", "127.0.0.1:0", "--data"])
+            .arg(data)
+            .stdout(Stdio::piped())
+            .stderr(Stdio::null())
+            .spawn()
+            .expect("mdrl serve starts");
+        let mut line = String::new();
+        BufReader::new(child.stdout.take().unwrap())
+            .read_line(&mut line)
+            .unwrap();
+        let url = line
+            .split("listening on ")
+            .nth(1)
+            .unwrap_or_else(|| panic!("no address in {line:?}"))
+            .split_whitespace()
+            .next()
+            .unwrap()
+            .trim_end_matches('/')
+            .to_string();
+        Self { child, url }
+    }
+}
+
+impl Drop for Server {
+    fn drop(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
+
+fn agent() -> ureq::Agent {
+    ureq::Agent::config_builder()
+        .http_status_as_error(false)
+        .build()
+        .into()
+}
+
+fn get_json(url: &str) -> (u16, Value) {
+    let mut response = agent().get(url).call().unwrap();
+    let status = response.status().as_u16();
+    let text = response.body_mut().read_to_string().unwrap();
+    (status, serde_json::from_str(&text).unwrap_or(Value::Null))
+}
+
+fn post_json(url: &str, body: &str) -> (u16, Value) {
+    let mut response = agent()
+        .post(url)
+        .header("content-type", "application/json")
+        .send(body)
+        .unwrap();
+    let status = response.status().as_u16();
+    let text = response.body_mut().read_to_string().unwrap();
+    (status, serde_json::from_str(&text).unwrap_or(Value::Null))
+}
+
+/// Reads the run's SSE stream until `until` holds for an event; returns the events.
+fn follow(url: &str, id: &str, until: impl Fn(&str, &Value) -> bool) -> Vec<(String, Value)> {
+    let response = agent()
+        .get(&format!("{url}/api/runs/{id}/events"))
+        .call()
+        .unwrap();
+    assert_eq!(response.status().as_u16(), 200);
+    let reader = BufReader::new(response.into_body().into_reader());
+    let mut events = Vec::new();
+    let mut name = String::from("message");
+    for line in reader.lines() {
+        let line = line.unwrap();
+        if let Some(v) = line.strip_prefix("event:") {
+            name = v.trim().to_string();
+        } else if let Some(v) = line.strip_prefix("data:") {
+            let value: Value = serde_json::from_str(v.trim()).unwrap();
+            let stop = until(&name, &value);
+            events.push((name.clone(), value));
+            if stop {
+                return events;
+            }
+        }
+    }
+    panic!("the stream ended before the awaited event: {events:?}")
+}
+
+fn run_config(steps: u64) -> String {
+    format!(
+        r#"{{"preset": "dqn-n8", "world": "simple", "steps": {steps}, "seed": 5, "learning_starts": 50,
+            "metrics_window": 50, "checkpoint_every": 100, "memory": {{"replay_capacity": 1000}}}}"#
+    )
+}
+
+fn finished(name: &str, value: &Value) -> bool {
+    name == "status" && value["status"] == "finished"
+}
+
+#[test]
+fn a_posted_run_finishes_and_serves_metrics_and_weights() {
+    let data = TempDir::new("e2e");
+    let server = Server::start(&data.0);
+    let url = &server.url;
+    let (status, run) = post_json(&format!("{url}/api/runs"), &run_config(200));
+    assert_eq!(status, 201, "{run}");
+    let id = run["id"].as_str().unwrap();
+
+    let events = follow(url, id, finished);
+    assert!(events.iter().any(|(n, _)| n == "progress"));
+    assert_eq!(events.last().unwrap().1["step"], 200);
+
+    let (status, metrics) = get_json(&format!("{url}/api/runs/{id}/metrics?format=json"));
+    assert_eq!(status, 200);
+    let records: Vec<MetricRecord> = serde_json::from_value(metrics).unwrap();
+    assert_eq!(
+        records.iter().map(|r| r.step).collect::<Vec<_>>(),
+        [50, 100, 150, 200]
+    );
+    assert!(records[3].td_loss.is_some(), "it learned");
+
+    let mut response = agent()
+        .get(&format!("{url}/api/runs/{id}/metrics?format=csv"))
+        .call()
+        .unwrap();
+    let csv = response.body_mut().read_to_string().unwrap();
+    assert_eq!(csv.lines().count(), 5, "a header and four records:\n{csv}");
+    assert!(csv.starts_with("step,charts/reward,"));
+
+    let mut response = agent()
+        .get(&format!("{url}/api/runs/{id}/weights"))
+        .call()
+        .unwrap();
+    assert_eq!(response.status().as_u16(), 200);
+    let bytes = response
+        .body_mut()
+        .with_config()
+        .limit(64 << 20)
+        .read_to_vec()
+        .unwrap();
+    let policy = Policy::from_bytes(&bytes, &cpu_device()).unwrap();
+    assert_eq!(policy.header.trained_steps, 200);
+    let (action, _) = policy.act(&vec![0.25; 8 * mdrl_core::FRAME_LEN]);
+    assert!(matches!(action, mdrl_core::Action::Discrete(_)));
+}
+
+#[test]
+fn a_run_killed_with_its_server_resumes_with_every_step_recorded_once() {
+    let data = TempDir::new("crash");
+    let id = {
+        let server = Server::start(&data.0);
+        let (status, run) = post_json(&format!("{}/api/runs", server.url), &run_config(400));
+        assert_eq!(status, 201, "{run}");
+        let id = run["id"].as_str().unwrap().to_string();
+        follow(&server.url, &id, |n, v| {
+            n == "progress" && v["step"].as_u64() >= Some(230)
+        });
+        id
+        // Dropping the server kills it with SIGKILL: no chance to checkpoint.
+    };
+    let dir = data.0.join("runs").join(&id);
+    let before: Vec<MetricRecord> = read_metrics(&dir);
+    assert!(before.len() >= 4, "it got past a checkpoint: {before:?}");
+
+    let server = Server::start(&data.0);
+    let url = &server.url;
+    let (_, run) = get_json(&format!("{url}/api/runs/{id}"));
+    assert_eq!(run["status"], "interrupted", "{run}");
+    let (status, run) = post_json(&format!("{url}/api/runs/{id}/resume"), "");
+    assert_eq!(status, 200, "{run}");
+    let events = follow(url, &id, finished);
+    let restarted_at = events
+        .iter()
+        .find(|(n, v)| n == "status" && v["status"] == "running")
+        .map(|(_, v)| v["step"].as_u64().unwrap())
+        .unwrap_or_else(|| panic!("it ran again: {events:?}"));
+    assert_eq!(restarted_at % 100, 0, "it restarted from a checkpoint");
+    assert!(restarted_at >= 200);
+
+    let after = read_metrics(&dir);
+    assert_eq!(
+        after.iter().map(|r| r.step).collect::<Vec<_>>(),
+        (1..=8).map(|k| k * 50).collect::<Vec<_>>(),
+        "each window once, none missing"
+    );
+    for record in before.iter().filter(|r| r.step <= restarted_at) {
+        assert_eq!(
+            Some(record),
+            after.iter().find(|r| r.step == record.step),
+            "records up to the checkpoint are kept as they were"
+        );
+    }
+}
+
+#[test]
+fn sigterm_checkpoints_the_running_run_before_exiting() {
+    let data = TempDir::new("sigterm");
+    let mut server = Server::start(&data.0);
+    let (_, run) = post_json(&format!("{}/api/runs", server.url), &run_config(5_000));
+    let id = run["id"].as_str().unwrap().to_string();
+    let events = follow(&server.url, &id, |n, v| {
+        n == "progress" && v["step"].as_u64() >= Some(60)
+    });
+    let seen = events.last().unwrap().1["step"].as_u64().unwrap();
+    let kill = Command::new("kill")
+        .args(["-TERM", &server.child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(kill.success());
+    let exit = server.child.wait().unwrap();
+    assert!(exit.success(), "a graceful exit: {exit:?}");
+
+    let dir = data.0.join("runs").join(&id);
+    let status: Value =
+        serde_json::from_slice(&std::fs::read(dir.join("status.json")).unwrap()).unwrap();
+    assert_eq!(status["status"], "interrupted");
+    let saved = status["step"].as_u64().unwrap();
+    assert!(saved >= seen, "checkpointed at {saved}, after step {seen}");
+    let weights = Policy::read_header(&std::fs::read(dir.join("weights.mdrl")).unwrap()).unwrap();
+    assert_eq!(
+        weights.trained_steps, saved,
+        "the checkpoint is at the step the status says"
+    );
+}
+
+fn read_metrics(dir: &Path) -> Vec<MetricRecord> {
+    std::fs::read_to_string(dir.join("metrics.jsonl"))
+        .unwrap()
+        .lines()
+        .filter_map(|l| serde_json::from_str(l).ok())
+        .collect()
+}
