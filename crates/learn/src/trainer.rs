@@ -101,6 +101,8 @@ pub struct Trainer<B: Body> {
     pub(crate) metrics: MetricAccumulator,
     pub(crate) distance_m: f64,
     pub(crate) learning: bool,
+    /// Exploration set by hand (a viewer's ε slider), in place of the schedule.
+    exploration_override: Option<f32>,
     batch: Batch,
     state: Vec<f32>,
     frame: Frame,
@@ -142,6 +144,7 @@ impl<B: Body> Trainer<B> {
             metrics: MetricAccumulator::default(),
             distance_m: 0.0,
             learning: true,
+            exploration_override: None,
             batch: Batch::default(),
             state: vec![0.0; n * FRAME_LEN],
             frame,
@@ -200,8 +203,17 @@ impl<B: Body> Trainer<B> {
         self.learning = learning;
     }
 
+    /// Sets the exploration by hand (`Some(ε)` or `Some(σ)`), or back to the run's schedule
+    /// (`None`). Meant for watching a policy; a checkpoint does not keep it.
+    pub fn set_exploration(&mut self, exploration: Option<f32>) {
+        self.exploration_override = exploration.map(|e| e.clamp(0.0, 1.0));
+    }
+
     /// Exploration at the current step: ε for DQN, the noise σ for DDPG.
     pub fn exploration(&self) -> f32 {
+        if let Some(e) = self.exploration_override {
+            return e;
+        }
         match &self.agent {
             Agent::Dqn(agent) => agent.config().epsilon(self.step),
             Agent::Ddpg(agent) => agent.config().noise_sigma,

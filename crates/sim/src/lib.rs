@@ -12,6 +12,7 @@
 pub mod coverage;
 pub mod depth_camera;
 mod drive;
+pub mod golden;
 mod grid;
 pub mod noise;
 mod prism;

@@ -1,0 +1,287 @@
+// Wires the page to the wasm API (web/src) and the server's REST API. No simulation,
+// learning or drawing logic lives here: the viewer steps and draws in WebAssembly.
+import init, { Viewer, backend, draw_metric_charts } from "./pkg/mdrl_web.js";
+
+const $ = (id) => document.getElementById(id);
+const canvases = {
+  world: $("world-canvas").getContext("2d"),
+  depth: $("depth-canvas").getContext("2d"),
+  stack: $("stack-canvas").getContext("2d"),
+  charts: $("charts-canvas").getContext("2d"),
+  runCharts: $("run-charts-canvas").getContext("2d"),
+};
+
+/// What the page and the end-to-end test can read.
+const stats = { loadedAt: performance.now(), firstMoveMs: null, steps: 0, lastStepMs: null, stepMsMean: null, errors: [] };
+window.mdrlStats = stats;
+
+let viewer = null;
+let playing = true;
+let stepCredit = 0;
+let lastFrame = performance.now();
+const worldJson = new Map();
+
+async function getJson(url) {
+  const response = await fetch(url);
+  const body = await response.json();
+  if (!response.ok) throw new Error(`${url}: ${body.error ?? response.status}`);
+  return body;
+}
+
+function say(text) {
+  $("message").textContent = text;
+}
+
+async function world(name) {
+  if (!worldJson.has(name)) {
+    const response = await fetch(`/api/worlds/${encodeURIComponent(name)}`);
+    if (!response.ok) throw new Error(`world ${name}: ${response.status}`);
+    worldJson.set(name, await response.text());
+  }
+  return worldJson.get(name);
+}
+
+async function weights(url) {
+  const response = await fetch(url);
+  if (!response.ok) throw new Error(`weights ${url}: ${response.status}`);
+  return new Uint8Array(await response.arrayBuffer());
+}
+
+async function startViewer() {
+  const worldText = await world($("world").value);
+  const bytes = await weights($("model").value);
+  viewer?.free();
+  viewer = new Viewer(worldText, bytes, BigInt($("seed").value || 0));
+  viewer.set_epsilon(Number($("epsilon").value));
+  $("stack-canvas").width = viewer.stack_frames() * 84;
+  say("");
+}
+
+async function fillSelectors() {
+  const worlds = await getJson("/api/worlds");
+  $("world").replaceChildren(...worlds.map((w) => new Option(`${w.name}: ${w.description}`, w.name)));
+  const models = await getJson("/api/models");
+  $("model").replaceChildren(
+    ...models.map((m) => new Option(
+      `${m.name} (${m.header.algorithm}, n = ${m.header.stack_frames}, ${m.header.trained_steps} steps in ${m.header.world})`,
+      m.url,
+    )),
+  );
+  if (models.length === 0) throw new Error("no model to watch: train one in the Train tab, or see web/models/README.md");
+}
+
+function drawViewer() {
+  if (!viewer) return;
+  const c = $("world-canvas");
+  viewer.draw_world(canvases.world, c.width, c.height);
+  viewer.draw_depth(canvases.depth, 3);
+  viewer.draw_stack(canvases.stack, 1);
+  viewer.draw_charts(canvases.charts, $("charts-canvas").width, $("charts-canvas").height);
+  const s = JSON.parse(viewer.status());
+  const rows = [
+    ["step", s.step],
+    ["IR left / centre / right", s.ranges ? s.ranges.map((r) => `${r.toFixed(2)} m`).join(" / ") : "–"],
+    ["action", s.action ?? "–"],
+    ["policy outputs", s.outputs?.q
+      ? `Q left ${s.outputs.q.left.toFixed(2)}, right ${s.outputs.q.right.toFixed(2)}, forward ${s.outputs.q.forward.toFixed(2)}`
+      : s.outputs?.actor ? `turn ${s.outputs.actor.turn.toFixed(2)}, gas ${s.outputs.actor.gas.toFixed(2)}` : "–"],
+    ["reward", s.reward?.toFixed(3) ?? "–"],
+    ["coverage", `${s.coverage.toFixed(1)} %`],
+    ["collisions", s.collisions],
+    ["policy step", stats.stepMsMean ? `${stats.stepMsMean.toFixed(2)} ms (${backend()})` : backend()],
+  ];
+  $("status").replaceChildren(...rows.flatMap(([k, v]) => {
+    const dt = document.createElement("dt");
+    dt.textContent = k;
+    const dd = document.createElement("dd");
+    dd.textContent = v;
+    return [dt, dd];
+  }));
+}
+
+function stepOnce() {
+  const t0 = performance.now();
+  viewer.step(t0);
+  const ms = performance.now() - t0;
+  stats.steps += 1;
+  stats.lastStepMs = ms;
+  stats.stepMsMean = stats.stepMsMean === null ? ms : 0.95 * stats.stepMsMean + 0.05 * ms;
+  if (stats.firstMoveMs === null) stats.firstMoveMs = performance.now() - stats.loadedAt;
+}
+
+// Each animation frame runs what the speed asks for, within a time budget, then draws and
+// yields to the browser, so the page stays responsive at any speed.
+function frame(now) {
+  const elapsed = Math.min(now - lastFrame, 250);
+  lastFrame = now;
+  if (viewer && playing) {
+    try {
+      const speed = $("speed").value;
+      const budgetEnd = performance.now() + 12;
+      if (speed === "fastest") {
+        do stepOnce(); while (performance.now() < budgetEnd);
+      } else {
+        stepCredit += (elapsed / 1000) * Number(speed);
+        while (stepCredit >= 1 && performance.now() < budgetEnd) {
+          stepOnce();
+          stepCredit -= 1;
+        }
+        stepCredit = Math.min(stepCredit, 1);
+      }
+    } catch (error) {
+      playing = false;
+      $("play").textContent = "Play";
+      say(String(error));
+    }
+  }
+  drawViewer();
+  requestAnimationFrame(frame);
+}
+
+function on(id, event, handler) {
+  $(id).addEventListener(event, async (e) => {
+    try {
+      await handler(e);
+    } catch (error) {
+      say(String(error));
+    }
+  });
+}
+
+on("play", "click", () => {
+  playing = !playing;
+  $("play").textContent = playing ? "Pause" : "Play";
+});
+on("step", "click", () => {
+  playing = false;
+  $("play").textContent = "Play";
+  stepOnce();
+});
+on("epsilon", "input", () => {
+  $("epsilon-value").textContent = Number($("epsilon").value).toFixed(2);
+  viewer?.set_epsilon(Number($("epsilon").value));
+});
+on("clear", "click", () => viewer?.clear_path());
+on("restart", "click", startViewer);
+on("world", "change", startViewer);
+on("model", "change", startViewer);
+
+// ---- the training dashboard ----
+
+let followed = null;
+let followedRecords = [];
+
+function trainSay(text) {
+  $("train-message").textContent = text;
+}
+
+async function fillPresets() {
+  const presets = await getJson("/api/presets");
+  $("preset").replaceChildren(...presets.map((p) => new Option(p.name, p.name)));
+  const show = () => {
+    const preset = presets.find((p) => p.name === $("preset").value);
+    $("config").value = JSON.stringify({ preset: preset.name, world: "simple", steps: preset.config.steps, seed: 1 }, null, 2);
+  };
+  $("preset").onchange = show;
+  show();
+}
+
+async function listRuns() {
+  const runs = await getJson("/api/runs");
+  $("runs").tBodies[0].replaceChildren(...runs.map((run) => {
+    const tr = document.createElement("tr");
+    const cells = [run.id, run.status, `${run.step} / ${run.steps}`,
+      run.last_metrics ? `${run.last_metrics["charts/coverage"].toFixed(1)} %` : "–"];
+    for (const text of cells) {
+      const td = document.createElement("td");
+      td.textContent = text;
+      tr.append(td);
+    }
+    const actions = document.createElement("td");
+    const button = (label, handler) => {
+      const b = document.createElement("button");
+      b.type = "button";
+      b.textContent = label;
+      b.onclick = () => handler().catch((e) => trainSay(String(e)));
+      actions.append(b);
+    };
+    button("follow", () => follow(run.id));
+    if (run.status === "running" || run.status === "queued") button("stop", () => post(`/api/runs/${run.id}/stop`));
+    if (["stopped", "failed", "interrupted"].includes(run.status)) button("resume", () => post(`/api/runs/${run.id}/resume`).then(() => follow(run.id)));
+    if (run.status === "finished") button("watch", () => watch(run.id));
+    tr.append(actions);
+    return tr;
+  }));
+}
+
+async function post(url, body) {
+  const response = await fetch(url, body === undefined ? { method: "POST" }
+    : { method: "POST", headers: { "content-type": "application/json" }, body });
+  const answer = await response.json();
+  if (!response.ok) throw new Error(answer.field ? `${answer.field}: ${answer.error}` : answer.error);
+  await listRuns();
+  return answer;
+}
+
+async function follow(id) {
+  followed?.close();
+  $("followed-title").textContent = `Progress of ${id}`;
+  followedRecords = await getJson(`/api/runs/${id}/metrics`);
+  draw_metric_charts(canvases.runCharts, JSON.stringify(followedRecords), $("run-charts-canvas").width, $("run-charts-canvas").height);
+  followed = new EventSource(`/api/runs/${id}/events`);
+  followed.addEventListener("progress", (e) => {
+    const p = JSON.parse(e.data);
+    const m = p.metrics;
+    $("progress").textContent = `step ${p.step} / ${p.steps} · ${p.sps.toFixed(1)} steps/s · ETA ${Math.round(p.eta_s)} s · ε ${p.exploration.toFixed(3)}`
+      + (m ? ` · window reward ${m["charts/reward_window"].toFixed(0)} · coverage ${m["charts/coverage"].toFixed(1)} % · collisions/1k ${m["charts/collisions_per_1k"].toFixed(0)}` : "");
+    if (m && (followedRecords.length === 0 || followedRecords.at(-1).step < m.step)) {
+      followedRecords.push(m);
+      draw_metric_charts(canvases.runCharts, JSON.stringify(followedRecords), $("run-charts-canvas").width, $("run-charts-canvas").height);
+    }
+  });
+  followed.addEventListener("status", (e) => {
+    const s = JSON.parse(e.data);
+    $("progress").dataset.status = s.status;
+    if (!["queued", "running"].includes(s.status)) {
+      followed.close();
+      $("progress").textContent = `${s.status} at step ${s.step}` + (s.error ? `: ${s.error}` : "");
+    }
+    listRuns().catch((err) => trainSay(String(err)));
+  });
+}
+
+async function watch(id) {
+  await fillSelectors();
+  $("model").value = `/api/runs/${id}/weights`;
+  showTab("watch");
+  await startViewer();
+}
+
+on("start-run", "click", async () => {
+  const run = await post("/api/runs", $("config").value);
+  trainSay(`started ${run.id}`);
+  await follow(run.id);
+});
+
+function showTab(name) {
+  $("view-watch").hidden = name !== "watch";
+  $("view-train").hidden = name !== "train";
+  $("tab-watch").classList.toggle("active", name === "watch");
+  $("tab-train").classList.toggle("active", name === "train");
+  if (name === "train") listRuns().catch((e) => trainSay(String(e)));
+}
+on("tab-watch", "click", () => showTab("watch"));
+on("tab-train", "click", () => showTab("train"));
+
+async function main() {
+  await init();
+  await fillSelectors();
+  await startViewer();
+  requestAnimationFrame(frame);
+  await fillPresets();
+}
+
+main().catch((error) => {
+  stats.errors.push(String(error));
+  say(String(error));
+});
