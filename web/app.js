@@ -11,11 +11,23 @@ const canvases = {
   runCharts: $("run-charts-canvas").getContext("2d"),
 };
 
-/// What the page and the end-to-end test can read.
-const stats = { loadedAt: performance.now(), firstMoveMs: null, steps: 0, lastStepMs: null, stepMsMean: null, errors: [] };
+// What the end-to-end test reads. performance.now() counts from the start of navigation, so
+// firstMoveMs is the time from opening the page to the robot's first move.
+const stats = { firstMoveMs: null, steps: 0, lastStepMs: null, stepMsMean: null, errors: [] };
 window.mdrlStats = stats;
+window.mdrl = {
+  status: () => viewer.status(),
+  modelUrl: () => viewerModel,
+  // Mean milliseconds of `n` policy steps (sense, fuse, stack, forward, drive).
+  timeSteps: (n) => {
+    const t0 = performance.now();
+    for (let i = 0; i < n; i += 1) stepOnce();
+    return (performance.now() - t0) / n;
+  },
+};
 
 let viewer = null;
+let viewerModel = null;
 let playing = true;
 let stepCredit = 0;
 let lastFrame = performance.now();
@@ -52,6 +64,7 @@ async function startViewer() {
   const bytes = await weights($("model").value);
   viewer?.free();
   viewer = new Viewer(worldText, bytes, BigInt($("seed").value || 0));
+  viewerModel = $("model").value;
   viewer.set_epsilon(Number($("epsilon").value));
   $("stack-canvas").width = viewer.stack_frames() * 84;
   say("");
@@ -68,6 +81,9 @@ async function fillSelectors() {
     )),
   );
   if (models.length === 0) throw new Error("no model to watch: train one in the Train tab, or see web/models/README.md");
+  // The paper's agent (DQN with n = 8) is what a visitor sees first.
+  const first = models.find((m) => m.source === "shipped" && m.header.algorithm === "dqn") ?? models[0];
+  $("model").value = first.url;
 }
 
 function drawViewer() {
@@ -106,7 +122,7 @@ function stepOnce() {
   stats.steps += 1;
   stats.lastStepMs = ms;
   stats.stepMsMean = stats.stepMsMean === null ? ms : 0.95 * stats.stepMsMean + 0.05 * ms;
-  if (stats.firstMoveMs === null) stats.firstMoveMs = performance.now() - stats.loadedAt;
+  if (stats.firstMoveMs === null) stats.firstMoveMs = performance.now();
 }
 
 // Each animation frame runs what the speed asks for, within a time budget, then draws and

@@ -204,6 +204,7 @@ impl Viewer {
             "coverage": self.trainer.body().coverage().fraction() * 100.0,
             "collisions": stats.collisions,
             "distance_m": stats.distance_m,
+            "path_points": self.path.len(),
             "exploration": self.exploration,
             "policy": &self.policy.header,
             "world": self.world.name,
