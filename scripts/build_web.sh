@@ -10,7 +10,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 cargo build -p mdrl-web --target wasm32-unknown-unknown --profile web
 target_dir=${CARGO_TARGET_DIR:-target}
-wasm-bindgen --target web --no-typescript --out-dir web/pkg \
+wasm-bindgen --target web --no-typescript --remove-name-section --remove-producers-section --out-dir web/pkg \
   "$target_dir/wasm32-unknown-unknown/web/mdrl_web.wasm"
 # wasm-opt (binaryen) shrinks the module further where a recent one is installed; Debian 12's
 # is too old to read what rustc emits, so a failure only keeps the module as it is.
