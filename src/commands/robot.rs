@@ -9,29 +9,20 @@
 
 use std::fs::File;
 use std::io::{BufWriter, Write};
-use std::net::TcpStream;
-use std::path::Path;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
-use mdrl_core::ConfigError;
-use mdrl_learn::run_dir::{RunDir, files};
-use mdrl_learn::run_name::run_name;
-use mdrl_learn::{Algorithm, Job, JobError, Policy, RunConfig, StepReport, cpu_device};
-use mdrl_robot::kobuki::command::{Command, SoundSequence};
-use mdrl_robot::serial::open_port;
-use mdrl_robot::{
-    BatteryEvent, BatteryGuard, BatteryPolicy, DepthSource, KobukiBody, KobukiBodyConfig,
-    LatestFrame, RawDepthReader,
+use mdrl_learn::{Job, Policy, StepReport, cpu_device};
+use mdrl_robot::control::{
+    ControlLoop, RobotPorts, RobotRunOptions, Supervisor, open_body, resume_job, start_job,
 };
+use mdrl_robot::{BatteryPolicy, KobukiBody};
 use serde_json::json;
 
 use crate::cli::RobotArgs;
 use crate::commands::emulate::unix_s;
 
-/// The name runs on the robot carry in place of a world's.
-const ROBOT_WORLD: &str = "kobuki";
 /// The odometry path, one row per control step, in the run directory.
 const PATH_FILE: &str = "path.csv";
 
@@ -63,13 +54,13 @@ pub fn run(args: RobotArgs) -> Result<(), String> {
         }
         None => None,
     };
-    let depth = open_depth(&args.depth, args.depth_size)?;
-    let link_timeout = Duration::from_millis(10);
-    let kobuki = open_port(&args.kobuki, link_timeout)
-        .map_err(|e| format!("--kobuki {}: {e}", args.kobuki))?;
-    let ranges = open_port(&args.ranges, link_timeout)
-        .map_err(|e| format!("--ranges {}: {e}", args.ranges))?;
-    let body = KobukiBody::new(kobuki, ranges, depth, KobukiBodyConfig::default());
+    let ports = RobotPorts {
+        kobuki: args.kobuki.clone(),
+        ranges: args.ranges.clone(),
+        depth: args.depth.clone(),
+        depth_size: args.depth_size,
+    };
+    let body = open_body(&ports).map_err(|e| format!("--{}: {}", e.link, e.message))?;
     let stop = body.stop_handle();
     let interrupted = Arc::new(AtomicBool::new(false));
     {
@@ -80,17 +71,19 @@ pub fn run(args: RobotArgs) -> Result<(), String> {
         })
         .map_err(|e| format!("cannot watch for Ctrl-C: {e}"))?;
     }
-    body.wait_ready(Duration::from_secs(5))
-        .map_err(|e| format!("--kobuki/--ranges: {e}"))?;
 
     let mut job = match &args.resume {
-        Some(path) => resume(path, body, &device)?,
-        None => start(
-            &args,
-            policy.as_ref().expect("clap requires --weights"),
-            body,
-            &device,
-        )?,
+        Some(path) => resume_job(path, body, &device).map_err(|e| format!("--{e}"))?,
+        None => {
+            let options = RobotRunOptions {
+                learn: args.learn,
+                epsilon: args.epsilon,
+                seed: args.seed,
+                checkpoint_every: args.checkpoint_every,
+            };
+            let policy = policy.as_ref().expect("clap requires --weights");
+            start_job(&args.data, policy, body, &options, &device).map_err(|e| format!("--{e}"))?
+        }
     };
     if let Some(policy) = &policy
         && args.resume.is_some()
@@ -124,122 +117,72 @@ pub fn run(args: RobotArgs) -> Result<(), String> {
         "learning": args.learn,
     }));
 
-    let started = Instant::now();
-    let first_step = job.steps();
-    let mut guard = BatteryGuard::new(battery);
-    let outcome = drive_loop(
-        &args,
-        &mut job,
-        &mut guard,
-        &interrupted,
-        started,
-        first_step,
-        &mut path_log,
-    );
+    let mut control = ControlLoop::new(job, battery);
+    let mut logger = Logger {
+        interrupted: &interrupted,
+        started: control.started(),
+        first_step: control.first_step(),
+        stall_after: args.stall_after,
+        path_log: &mut path_log,
+    };
+    let outcome = control
+        .run(args.steps, &mut logger)
+        .map(|ended| ended.as_str().to_string());
 
     // Speed 0 first, then save what was learned, then let go of the ports.
     stop.stop();
     let _ = path_log.flush();
-    let saved = job.save().map_err(|e| e.to_string());
-    let (steps, collisions) = job.trainer().body().counts();
+    let finished = control.finish();
     log(json!({
         "event": "stopped",
-        "step": job.steps(),
-        "steps_driven": steps,
-        "collisions": collisions,
+        "step": finished.step,
+        "steps_driven": finished.steps_driven,
+        "collisions": finished.collisions,
         "reason": match &outcome { Ok(reason) => reason.clone(), Err(e) => e.clone() },
-        "checkpoint": saved.is_ok(),
+        "checkpoint": finished.saved.is_ok(),
     }));
-    drop(job);
-    saved?;
+    finished.saved?;
     outcome.map(|_| ())
 }
 
-/// Steps until a limit, a signal or a failure; returns why it ended.
-fn drive_loop(
-    args: &RobotArgs,
-    job: &mut Job<KobukiBody>,
-    guard: &mut BatteryGuard,
-    interrupted: &AtomicBool,
+/// The command line's view of the loop: a JSON line per event, a row of the path per step, and
+/// the `--stall-after` fault injection.
+struct Logger<'a, W: Write> {
+    interrupted: &'a AtomicBool,
     started: Instant,
     first_step: u64,
-    path_log: &mut impl Write,
-) -> Result<String, String> {
-    loop {
-        if interrupted.load(Ordering::SeqCst) {
-            return Ok("interrupted".into());
-        }
-        let taken = job.steps() - first_step;
-        if args.steps.is_some_and(|n| taken >= n) {
-            return Ok("steps done".into());
-        }
-        let status = job.trainer().body().status();
-        if let Some(failure) = status.failure {
-            return Err(failure);
-        }
-        if let Some(core) = status.core
-            && let BatteryEvent::Pause { volts } = guard.update(started.elapsed(), &core)
-        {
-            let body = job.trainer().body();
-            body.stop_now();
-            body.send(Command::SoundSequence(SoundSequence::Recharge));
-            job.save().map_err(|e| e.to_string())?;
-            log(
-                json!({"event": "paused", "step": job.steps(), "volts": volts, "checkpoint": true}),
-            );
-            if !wait_for_charge(job, guard, interrupted, started)? {
-                return Ok("interrupted".into());
-            }
-        }
-        let report = match job.step(started.elapsed().as_secs_f64()) {
-            Ok(report) => report,
-            Err(_) if interrupted.load(Ordering::SeqCst) => return Ok("interrupted".into()),
-            Err(e) => return Err(e.to_string()),
-        };
-        log_step(job, &report, started, path_log);
-        if args.stall_after == Some(taken + 1) {
+    stall_after: Option<u64>,
+    path_log: &'a mut W,
+}
+
+impl<W: Write> Supervisor for Logger<'_, W> {
+    fn interrupted(&self) -> bool {
+        self.interrupted.load(Ordering::SeqCst)
+    }
+
+    fn stepped(&mut self, job: &Job<KobukiBody>, report: &StepReport) {
+        log_step(job, report, self.started, self.path_log);
+        if self.stall_after == Some(report.step - self.first_step) {
             let since = job.trainer().body().status().since_command;
             log(json!({
                 "event": "stall",
                 "step": job.steps(),
                 "last_command_t": unix_s() - since.map_or(0.0, |d| d.as_secs_f64()),
             }));
-            while !interrupted.load(Ordering::SeqCst) {
+            while !self.interrupted() {
                 std::thread::sleep(Duration::from_millis(50));
             }
-            return Ok("interrupted".into());
         }
     }
-}
 
-/// Waits, motors stopped, until the battery policy says resume (true) or a signal comes
-/// (false).
-fn wait_for_charge(
-    job: &Job<KobukiBody>,
-    guard: &mut BatteryGuard,
-    interrupted: &AtomicBool,
-    started: Instant,
-) -> Result<bool, String> {
-    let body = job.trainer().body();
-    loop {
-        std::thread::sleep(Duration::from_millis(200));
-        if interrupted.load(Ordering::SeqCst) {
-            return Ok(false);
-        }
-        let status = body.status();
-        if let Some(failure) = status.failure {
-            return Err(failure);
-        }
-        let Some(core) = status.core else { continue };
-        if let BatteryEvent::Resume { volts, charged } = guard.update(started.elapsed(), &core) {
-            log(
-                json!({"event": "resumed", "step": job.steps(), "volts": volts, "charged": charged}),
-            );
-            return Ok(true);
-        }
+    fn paused(&mut self, job: &Job<KobukiBody>, volts: f32) {
+        log(json!({"event": "paused", "step": job.steps(), "volts": volts, "checkpoint": true}));
+    }
+
+    fn resumed(&mut self, job: &Job<KobukiBody>, volts: f32, charged: bool) {
+        log(json!({"event": "resumed", "step": job.steps(), "volts": volts, "charged": charged}));
     }
 }
-
 fn log_step(job: &Job<KobukiBody>, report: &StepReport, started: Instant, out: &mut impl Write) {
     let status = job.trainer().body().status();
     let volts = status.core.map(|c| c.battery_volts());
@@ -279,104 +222,7 @@ fn log_step(job: &Job<KobukiBody>, report: &StepReport, started: Instant, out: &
     }
 }
 
-/// A new run on the robot from simulation-trained weights, under DATA/robot/.
-fn start(
-    args: &RobotArgs,
-    policy: &Policy,
-    body: KobukiBody,
-    device: &mdrl_learn::Device,
-) -> Result<Job<KobukiBody>, String> {
-    let preset = match policy.header.algorithm {
-        Algorithm::Dqn => "dqn-n8",
-        Algorithm::Ddpg => "ddpg",
-    };
-    let mut config = RunConfig::preset(preset).expect("a preset");
-    config.world = ROBOT_WORLD.to_string();
-    config.seed = args.seed;
-    config.memory.stack_frames = policy.stack_frames();
-    // The paper's robot learns for ever; --steps only bounds this process.
-    config.steps = u64::MAX / 2;
-    config.checkpoint_every = args.checkpoint_every;
-    config.learning_starts = config.batch_size() as u64;
-    let exploration = args
-        .epsilon
-        .unwrap_or(match (config.algorithm, args.learn) {
-            (_, false) => 0.0,
-            (Algorithm::Dqn, true) => config.dqn.epsilon_end,
-            (Algorithm::Ddpg, true) => config.ddpg.noise_sigma,
-        });
-    config.dqn.epsilon_start = exploration;
-    config.dqn.epsilon_end = exploration;
-    config.ddpg.noise_sigma = exploration;
-    config.validate().map_err(|e| format!("--epsilon: {e}"))?;
-    let path = args.data.join("robot").join(run_name(&config, ROBOT_WORLD));
-    let mut job = Job::create(&path, config, body, device).map_err(|e| format!("--data: {e}"))?;
-    job.trainer_mut()
-        .agent_mut()
-        .load_policy(policy)
-        .map_err(|e| format!("--weights: {e}"))?;
-    Ok(job)
-}
-
-/// A run on the robot continued from its checkpoint (after a stop or a crash).
-fn resume(
-    path: &Path,
-    body: KobukiBody,
-    device: &mdrl_learn::Device,
-) -> Result<Job<KobukiBody>, String> {
-    RunDir::open(path).map_err(|e| format!("--resume: {e}"))?;
-    if !path.join(files::CHECKPOINT).is_file() {
-        return Err(format!(
-            "--resume {}: the run has no checkpoint",
-            path.display()
-        ));
-    }
-    let config = Job::<KobukiBody>::read_config(path).map_err(|e| format!("--resume: {e}"))?;
-    if config.world != ROBOT_WORLD {
-        return Err(format!(
-            "--resume {}: a run in world \"{}\", not on the robot",
-            path.display(),
-            config.world
-        ));
-    }
-    let mut body = Some(body);
-    Job::resume(
-        path,
-        |_| {
-            body.take()
-                .ok_or_else(|| JobError::Config(ConfigError::new("body", "made once")))
-        },
-        device,
-    )
-    .map_err(|e| format!("--resume: {e}"))
-}
-
-/// `--depth`: `tcp:HOST:PORT` (a live stream: the newest frame is used), or the path of a file
-/// or pipe of raw frames (read in order).
-fn open_depth(
-    arg: &str,
-    (width, height): (usize, usize),
-) -> Result<Box<dyn DepthSource + Send>, String> {
-    let bad = |e: &dyn std::fmt::Display| format!("--depth {arg}: {e}");
-    if let Some(addr) = arg.strip_prefix("tcp:") {
-        let stream = TcpStream::connect(addr).map_err(|e| bad(&e))?;
-        let reader = RawDepthReader::new(stream, width, height).map_err(|e| bad(&e))?;
-        return Ok(Box::new(LatestFrame::spawn(reader, Duration::from_secs(2))));
-    }
-    let file = File::open(arg).map_err(|e| bad(&e))?;
-    let reader =
-        RawDepthReader::new(std::io::BufReader::new(file), width, height).map_err(|e| bad(&e))?;
-    Ok(Box::new(reader))
-}
-
 /// `--depth-size WxH`.
 pub fn parse_size(text: &str) -> Result<(usize, usize), String> {
-    let parts: Vec<&str> = text.split('x').collect();
-    match parts.as_slice() {
-        [w, h] => match (w.parse::<usize>(), h.parse::<usize>()) {
-            (Ok(w), Ok(h)) if w > 0 && h > 0 && w <= 8192 && h <= 8192 => Ok((w, h)),
-            _ => Err("expected WIDTHxHEIGHT in pixels, each 1 to 8192, e.g. 640x480".into()),
-        },
-        _ => Err("expected WIDTHxHEIGHT in pixels, e.g. 640x480".into()),
-    }
+    mdrl_robot::control::parse_size(text)
 }

@@ -17,6 +17,8 @@
 //! - [`body`]: [`KobukiBody`], the real robot as a [`mdrl_core::Body`]: a thread per serial
 //!   link, hazard stops, the watchdog, odometry pose.
 //! - [`battery`]: [`BatteryGuard`], when to pause for a charge and when to resume.
+//! - `control` (feature `control`): the control loop at 5 Hz over a learning run, shared by
+//!   `mdrl robot` and the server's robot bridge.
 //! - [`serial`]: opening ports ([`serial::open_port`]) and pseudo-terminals for the emulator.
 //! - [`emulator`]: the Kobuki and the Arduino seen from the device side, for tests and for
 //!   running the driver against the simulator.
@@ -24,6 +26,8 @@
 
 pub mod battery;
 pub mod body;
+#[cfg(feature = "control")]
+pub mod control;
 pub mod depth_source;
 pub mod emulator;
 pub mod ir;

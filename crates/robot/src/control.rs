@@ -1,0 +1,439 @@
+//! The robot's control loop as a library (feature `control`): opening the three sensor links,
+//! starting or resuming a learning run on the robot, and driving it at 5 Hz with the battery
+//! policy. `mdrl robot` and the server's robot bridge both drive the robot through
+//! [`ControlLoop`]; what differs between them (a log of JSON lines, an event stream, a policy
+//! switched from a request) lives in their [`Supervisor`].
+//!
+//! Safety does not depend on this loop: [`KobukiBody`]'s link thread stops the motors on a
+//! hazard and on a silent policy. This loop adds the paper's battery policy (stop, checkpoint,
+//! play the recharge tune, wait for a charge, resume with the same step count, replay and
+//! networks) and [`ControlLoop::finish`]: speed 0 first, then save what was learned.
+
+use std::fs::File;
+use std::net::TcpStream;
+use std::path::Path;
+use std::time::{Duration, Instant};
+
+use mdrl_core::ConfigError;
+use mdrl_learn::run_dir::{RunDir, files};
+use mdrl_learn::run_name::run_name;
+use mdrl_learn::{Algorithm, Device, Job, JobError, Policy, RunConfig, StepReport};
+
+use crate::battery::{BatteryEvent, BatteryGuard, BatteryPolicy};
+use crate::body::{KobukiBody, KobukiBodyConfig, StopHandle};
+use crate::depth_source::{DepthSource, LatestFrame, RawDepthReader};
+use crate::kobuki::command::{Command, SoundSequence};
+use crate::serial::open_port;
+
+/// The name runs on the robot carry in place of a world's.
+pub const ROBOT_WORLD: &str = "kobuki";
+
+/// How long both boards get to report after their ports are opened.
+pub const READY_TIMEOUT: Duration = Duration::from_secs(5);
+
+/// How often a paused robot looks at its battery.
+const PAUSE_POLL: Duration = Duration::from_millis(200);
+
+/// Where the robot's three sensors are.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct RobotPorts {
+    /// The Kobuki's serial port.
+    pub kobuki: String,
+    /// The IR Arduino's serial port.
+    pub ranges: String,
+    /// `tcp:HOST:PORT` (a live stream, newest frame used) or a file or pipe path.
+    pub depth: String,
+    /// The depth frames' size, pixels.
+    pub depth_size: (usize, usize),
+}
+
+/// Which link could not be opened, and why.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct OpenError {
+    /// `kobuki`, `ranges` or `depth`: the link at fault.
+    pub link: &'static str,
+    /// What went wrong.
+    pub message: String,
+    /// Whether a board was opened but never reported (rather than failing to open).
+    pub timed_out: bool,
+}
+
+impl core::fmt::Display for OpenError {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        write!(f, "{}: {}", self.link, self.message)
+    }
+}
+
+/// Opens the three links and waits until both boards have reported.
+pub fn open_body(ports: &RobotPorts) -> Result<KobukiBody, OpenError> {
+    let fail = |link, message: String| OpenError {
+        link,
+        message,
+        timed_out: false,
+    };
+    let depth = open_depth(&ports.depth, ports.depth_size).map_err(|e| fail("depth", e))?;
+    let link_timeout = Duration::from_millis(10);
+    let kobuki = open_port(&ports.kobuki, link_timeout)
+        .map_err(|e| fail("kobuki", format!("{}: {e}", ports.kobuki)))?;
+    let ranges = open_port(&ports.ranges, link_timeout)
+        .map_err(|e| fail("ranges", format!("{}: {e}", ports.ranges)))?;
+    let body = KobukiBody::new(kobuki, ranges, depth, KobukiBodyConfig::default());
+    if let Err(e) = body.wait_ready(READY_TIMEOUT) {
+        let status = body.status();
+        return Err(OpenError {
+            link: if status.core.is_none() {
+                "kobuki"
+            } else {
+                "ranges"
+            },
+            message: e.to_string(),
+            timed_out: status.failure.is_none(),
+        });
+    }
+    Ok(body)
+}
+
+/// A depth source: `tcp:HOST:PORT` (a live stream, read on its own thread, the newest frame
+/// used), or the path of a file or pipe of raw frames (read in order).
+pub fn open_depth(
+    arg: &str,
+    (width, height): (usize, usize),
+) -> Result<Box<dyn DepthSource + Send>, String> {
+    let bad = |e: &dyn core::fmt::Display| format!("{arg}: {e}");
+    if let Some(addr) = arg.strip_prefix("tcp:") {
+        let stream = TcpStream::connect(addr).map_err(|e| bad(&e))?;
+        let reader = RawDepthReader::new(stream, width, height).map_err(|e| bad(&e))?;
+        return Ok(Box::new(LatestFrame::spawn(reader, Duration::from_secs(2))));
+    }
+    let file = File::open(arg).map_err(|e| bad(&e))?;
+    let reader =
+        RawDepthReader::new(std::io::BufReader::new(file), width, height).map_err(|e| bad(&e))?;
+    Ok(Box::new(reader))
+}
+
+/// A depth frame size `WIDTHxHEIGHT`, each 1 to 8192 pixels.
+pub fn parse_size(text: &str) -> Result<(usize, usize), String> {
+    let parts: Vec<&str> = text.split('x').collect();
+    match parts.as_slice() {
+        [w, h] => match (w.parse::<usize>(), h.parse::<usize>()) {
+            (Ok(w), Ok(h)) if w > 0 && h > 0 && w <= 8192 && h <= 8192 => Ok((w, h)),
+            _ => Err("expected WIDTHxHEIGHT in pixels, each 1 to 8192, e.g. 640x480".into()),
+        },
+        _ => Err("expected WIDTHxHEIGHT in pixels, e.g. 640x480".into()),
+    }
+}
+
+/// How a new run on the robot learns.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RobotRunOptions {
+    /// Keep learning on board.
+    pub learn: bool,
+    /// ε for DQN, noise σ for DDPG (default: 0 when frozen, the preset's final value when
+    /// learning).
+    pub epsilon: Option<f32>,
+    /// Seed of the exploration and the replay sampling.
+    pub seed: u64,
+    /// Steps between checkpoints.
+    pub checkpoint_every: u64,
+}
+
+impl Default for RobotRunOptions {
+    fn default() -> Self {
+        Self {
+            learn: false,
+            epsilon: None,
+            seed: 0,
+            checkpoint_every: 1000,
+        }
+    }
+}
+
+/// Where a run error belongs: `field` is the option at fault (`epsilon`, `data`, `weights`).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct RunError {
+    /// The option at fault.
+    pub field: &'static str,
+    /// What went wrong.
+    pub message: String,
+}
+
+impl core::fmt::Display for RunError {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        write!(f, "{}: {}", self.field, self.message)
+    }
+}
+
+fn run_error(field: &'static str) -> impl Fn(&dyn core::fmt::Display) -> RunError {
+    move |e| RunError {
+        field,
+        message: e.to_string(),
+    }
+}
+
+/// The run config of a new run on the robot from `policy` (the paper's robot learns for ever;
+/// a caller bounds its own process).
+pub fn robot_run_config(policy: &Policy, options: &RobotRunOptions) -> Result<RunConfig, RunError> {
+    let preset = match policy.header.algorithm {
+        Algorithm::Dqn => "dqn-n8",
+        Algorithm::Ddpg => "ddpg",
+    };
+    let mut config = RunConfig::preset(preset).expect("a preset");
+    config.world = ROBOT_WORLD.to_string();
+    config.seed = options.seed;
+    config.memory.stack_frames = policy.stack_frames();
+    config.steps = u64::MAX / 2;
+    config.checkpoint_every = options.checkpoint_every;
+    config.learning_starts = config.batch_size() as u64;
+    let exploration = options
+        .epsilon
+        .unwrap_or(match (config.algorithm, options.learn) {
+            (_, false) => 0.0,
+            (Algorithm::Dqn, true) => config.dqn.epsilon_end,
+            (Algorithm::Ddpg, true) => config.ddpg.noise_sigma,
+        });
+    config.dqn.epsilon_start = exploration;
+    config.dqn.epsilon_end = exploration;
+    config.ddpg.noise_sigma = exploration;
+    config.validate().map_err(|e| run_error("epsilon")(&e))?;
+    Ok(config)
+}
+
+/// A new run on the robot from simulation-trained weights, in
+/// `DATA/robot/kobuki__{algo}__n{n}__{seed}__{time}/`.
+pub fn start_job(
+    data_dir: &Path,
+    policy: &Policy,
+    body: KobukiBody,
+    options: &RobotRunOptions,
+    device: &Device,
+) -> Result<Job<KobukiBody>, RunError> {
+    let config = robot_run_config(policy, options)?;
+    let path = data_dir.join("robot").join(run_name(&config, ROBOT_WORLD));
+    let mut job = Job::create(&path, config, body, device).map_err(|e| run_error("data")(&e))?;
+    job.trainer_mut()
+        .agent_mut()
+        .load_policy(policy)
+        .map_err(|e| run_error("weights")(&e))?;
+    job.trainer_mut().set_learning(options.learn);
+    Ok(job)
+}
+
+/// A run on the robot continued from its checkpoint (after a stop or a crash).
+pub fn resume_job(
+    path: &Path,
+    body: KobukiBody,
+    device: &Device,
+) -> Result<Job<KobukiBody>, RunError> {
+    let bad = run_error("resume");
+    RunDir::open(path).map_err(|e| bad(&e))?;
+    if !path.join(files::CHECKPOINT).is_file() {
+        return Err(bad(&format!(
+            "{}: the run has no checkpoint",
+            path.display()
+        )));
+    }
+    let config = Job::<KobukiBody>::read_config(path).map_err(|e| bad(&e))?;
+    if config.world != ROBOT_WORLD {
+        return Err(bad(&format!(
+            "{}: a run in world \"{}\", not on the robot",
+            path.display(),
+            config.world
+        )));
+    }
+    let mut body = Some(body);
+    Job::resume(
+        path,
+        |_| {
+            body.take()
+                .ok_or_else(|| JobError::Config(ConfigError::new("body", "made once")))
+        },
+        device,
+    )
+    .map_err(|e| bad(&e))
+}
+
+/// What the owner of a [`ControlLoop`] sees and decides. Every method but
+/// [`Supervisor::interrupted`] has a default that does nothing.
+pub trait Supervisor {
+    /// Whether to end the loop now (a signal, a stop request).
+    fn interrupted(&self) -> bool;
+
+    /// Called before every step and at every look at the battery while paused: the place to
+    /// change the job (load other weights, switch learning on or off).
+    fn between_steps(&mut self, _job: &mut Job<KobukiBody>) {}
+
+    /// A control step was taken.
+    fn stepped(&mut self, _job: &Job<KobukiBody>, _report: &StepReport) {}
+
+    /// The battery is low: the motors are stopped, a checkpoint is saved, the tune played.
+    fn paused(&mut self, _job: &Job<KobukiBody>, _volts: f32) {}
+
+    /// Still paused (about five times a second).
+    fn waiting(&mut self, _job: &Job<KobukiBody>) {}
+
+    /// The battery is charged again; driving goes on.
+    fn resumed(&mut self, _job: &Job<KobukiBody>, _volts: f32, _charged: bool) {}
+}
+
+/// Why [`ControlLoop::run`] ended without a failure.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Ended {
+    /// The supervisor said stop.
+    Interrupted,
+    /// The step limit was reached.
+    StepsDone,
+}
+
+impl Ended {
+    /// `interrupted` or `steps done`.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Self::Interrupted => "interrupted",
+            Self::StepsDone => "steps done",
+        }
+    }
+}
+
+/// What [`ControlLoop::finish`] did.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Finished {
+    /// The run's step count.
+    pub step: u64,
+    /// Control periods this body drove.
+    pub steps_driven: u64,
+    /// How many of them collided.
+    pub collisions: u64,
+    /// Whether the last checkpoint was saved.
+    pub saved: Result<(), String>,
+}
+
+/// The paper's loop on the robot: a [`Job`] over a [`KobukiBody`] with the battery policy.
+pub struct ControlLoop {
+    job: Job<KobukiBody>,
+    guard: BatteryGuard,
+    stop: StopHandle,
+    started: Instant,
+    first_step: u64,
+}
+
+impl ControlLoop {
+    /// A loop over `job` with `battery` as its battery policy (checked by the caller with
+    /// [`BatteryPolicy::validate`]).
+    pub fn new(job: Job<KobukiBody>, battery: BatteryPolicy) -> Self {
+        let stop = job.trainer().body().stop_handle();
+        Self {
+            first_step: job.steps(),
+            job,
+            guard: BatteryGuard::new(battery),
+            stop,
+            started: Instant::now(),
+        }
+    }
+
+    /// The job.
+    pub fn job(&self) -> &Job<KobukiBody> {
+        &self.job
+    }
+
+    /// The job, to change.
+    pub fn job_mut(&mut self) -> &mut Job<KobukiBody> {
+        &mut self.job
+    }
+
+    /// When the loop was made; step times count from it.
+    pub fn started(&self) -> Instant {
+        self.started
+    }
+
+    /// The run's step count when the loop was made.
+    pub fn first_step(&self) -> u64 {
+        self.first_step
+    }
+
+    /// A handle that stops the motors from any thread.
+    pub fn stop_handle(&self) -> StopHandle {
+        self.stop.clone()
+    }
+
+    /// Steps until `steps` more were taken (`None`: for ever), the supervisor interrupts, or
+    /// something fails (a link, the battery checkpoint, a learning step).
+    pub fn run(
+        &mut self,
+        steps: Option<u64>,
+        supervisor: &mut impl Supervisor,
+    ) -> Result<Ended, String> {
+        loop {
+            supervisor.between_steps(&mut self.job);
+            if supervisor.interrupted() {
+                return Ok(Ended::Interrupted);
+            }
+            let taken = self.job.steps() - self.first_step;
+            if steps.is_some_and(|n| taken >= n) {
+                return Ok(Ended::StepsDone);
+            }
+            let status = self.job.trainer().body().status();
+            if let Some(failure) = status.failure {
+                return Err(failure);
+            }
+            if let Some(core) = status.core
+                && let BatteryEvent::Pause { volts } =
+                    self.guard.update(self.started.elapsed(), &core)
+            {
+                let body = self.job.trainer().body();
+                body.stop_now();
+                body.send(Command::SoundSequence(SoundSequence::Recharge));
+                self.job.save().map_err(|e| e.to_string())?;
+                supervisor.paused(&self.job, volts);
+                if !self.wait_for_charge(supervisor)? {
+                    return Ok(Ended::Interrupted);
+                }
+            }
+            let report = match self.job.step(self.started.elapsed().as_secs_f64()) {
+                Ok(report) => report,
+                Err(_) if supervisor.interrupted() => return Ok(Ended::Interrupted),
+                Err(e) => return Err(e.to_string()),
+            };
+            supervisor.stepped(&self.job, &report);
+        }
+    }
+
+    /// Waits, motors stopped, until the battery policy says resume (true) or the supervisor
+    /// interrupts (false).
+    fn wait_for_charge(&mut self, supervisor: &mut impl Supervisor) -> Result<bool, String> {
+        loop {
+            std::thread::sleep(PAUSE_POLL);
+            supervisor.between_steps(&mut self.job);
+            if supervisor.interrupted() {
+                return Ok(false);
+            }
+            let status = self.job.trainer().body().status();
+            if let Some(failure) = status.failure {
+                return Err(failure);
+            }
+            supervisor.waiting(&self.job);
+            let Some(core) = status.core else { continue };
+            if let BatteryEvent::Resume { volts, charged } =
+                self.guard.update(self.started.elapsed(), &core)
+            {
+                supervisor.resumed(&self.job, volts, charged);
+                return Ok(true);
+            }
+        }
+    }
+
+    /// Speed 0 first, then the checkpoint, then the ports are let go (speed 0 is written once
+    /// more as each link closes).
+    pub fn finish(self) -> Finished {
+        self.stop.stop();
+        let saved = self.job.save().map_err(|e| e.to_string());
+        let (steps_driven, collisions) = self.job.trainer().body().counts();
+        let step = self.job.steps();
+        drop(self.job);
+        Finished {
+            step,
+            steps_driven,
+            collisions,
+            saved,
+        }
+    }
+}
