@@ -133,6 +133,30 @@ pub struct ServeArgs {
     /// Training runs at once; further runs wait as queued.
     #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u64).range(1..=64))]
     pub max_runs: u64,
+    /// Connect a robot at start-up: the Kobuki's serial port (with --robot-ranges,
+    /// --robot-depth and --robot-weights).
+    #[arg(long, value_name = "PORT", requires_all = ["robot_ranges", "robot_depth", "robot_weights"])]
+    pub robot_kobuki: Option<String>,
+    /// The robot's IR Arduino serial port.
+    #[arg(long, value_name = "PORT", requires = "robot_kobuki")]
+    pub robot_ranges: Option<String>,
+    /// The robot's depth frames: tcp:HOST:PORT or a file or pipe of raw frames.
+    #[arg(long, value_name = "SOURCE", requires = "robot_kobuki")]
+    pub robot_depth: Option<String>,
+    /// Size of the robot's depth frames, WIDTHxHEIGHT pixels.
+    #[arg(long, default_value = "640x480", value_name = "WxH",
+          value_parser = crate::commands::robot::parse_size)]
+    pub robot_depth_size: (usize, usize),
+    /// What drives the robot: a finished run's id (in DATA/runs/) or a shipped model's name.
+    #[arg(long, value_name = "NAME", requires = "robot_kobuki")]
+    pub robot_weights: Option<String>,
+    /// The robot keeps learning on board.
+    #[arg(long, requires = "robot_kobuki")]
+    pub robot_learn: bool,
+    /// Driving routes (connect, policy, stop) from off the loopback interface need
+    /// `Authorization: Bearer TOKEN`; without a token they are refused.
+    #[arg(long, value_name = "TOKEN")]
+    pub robot_token: Option<String>,
 }
 
 #[derive(Debug, clap::Args)]

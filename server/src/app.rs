@@ -1,7 +1,7 @@
 //! The router: the API under `/api`, and the page, its assets, the worlds and the shipped
 //! models from the same origin. Every API route has a body limit and a timeout except the
-//! event stream, which lives as long as its run. `GET /api/openapi.json` documents exactly the
-//! routes registered here (a test checks both ways).
+//! event streams, which live as long as their run or the server. `GET /api/openapi.json`
+//! documents exactly the routes registered here (a test checks both ways).
 
 use std::time::Duration;
 
@@ -14,13 +14,15 @@ use tower_http::services::{ServeDir, ServeFile};
 use tower_http::timeout::TimeoutLayer;
 
 use crate::error::ApiError;
-use crate::routes::{events, health, metrics, models, openapi, presets, runs, weights, worlds};
+use crate::routes::{
+    events, health, metrics, models, openapi, presets, robot, runs, weights, worlds,
+};
 use crate::state::AppState;
 
 /// The largest request body accepted (a run config is about 2 KB).
 pub const BODY_LIMIT_BYTES: usize = 64 * 1024;
 
-/// How long any API request other than the event stream may take.
+/// How long any API request other than the event streams may take.
 pub const REQUEST_TIMEOUT: Duration = Duration::from_secs(30);
 
 /// The whole application.
@@ -37,13 +39,19 @@ pub fn app(state: AppState) -> Router {
         .route("/api/runs/{id}/resume", post(runs::resume))
         .route("/api/runs/{id}/weights", get(weights::get))
         .route("/api/models", get(models::list))
+        .route("/api/robot", get(robot::get))
+        .route("/api/robot/connect", post(robot::connect))
+        .route("/api/robot/policy", post(robot::policy))
+        .route("/api/robot/stop", post(robot::stop))
         .route("/api/openapi.json", get(openapi::document))
         .layer(DefaultBodyLimit::max(BODY_LIMIT_BYTES))
         .layer(TimeoutLayer::with_status_code(
             StatusCode::REQUEST_TIMEOUT,
             REQUEST_TIMEOUT,
         ));
-    let stream = Router::new().route("/api/runs/{id}/events", get(events::stream));
+    let stream = Router::new()
+        .route("/api/runs/{id}/events", get(events::stream))
+        .route("/api/robot/events", get(robot::events));
     let site = &state.site;
     let files = Router::new()
         .route_service("/", ServeFile::new(site.root.join("index.html")))

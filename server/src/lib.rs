@@ -3,7 +3,8 @@
 //! and the browser page from the same origin.
 //!
 //! [`app`] builds the router from an [`AppState`]; [`serve`] binds it, recovers the run
-//! store, and shuts down gracefully on Ctrl-C or SIGTERM, checkpointing every running run.
+//! store, connects the robot when asked to ([`robot_bridge`]), and shuts down gracefully on
+//! Ctrl-C or SIGTERM: the robot gets speed 0 first, then every running run checkpoints.
 #![warn(missing_docs)]
 #![recursion_limit = "256"]
 
@@ -12,6 +13,7 @@ pub mod error;
 pub mod events;
 pub mod json_body;
 pub mod names;
+pub mod robot_bridge;
 pub mod routes;
 pub mod run_status;
 pub mod run_store;
@@ -24,6 +26,7 @@ use std::time::Duration;
 
 pub use app::app;
 pub use error::ApiError;
+pub use robot_bridge::{RobotBridge, RobotState};
 pub use run_status::RunStatus;
 pub use run_store::RunStore;
 pub use runner::{RunSummary, Runner};
@@ -44,6 +47,22 @@ pub struct ServeOptions {
     pub site_root: PathBuf,
     /// Runs that train at once; more wait as `queued`.
     pub max_concurrent_runs: usize,
+    /// A robot to connect at start-up (`--robot-kobuki` and the rest).
+    pub robot: Option<RobotStartup>,
+    /// The token driving routes need from off the loopback interface (`--robot-token`); with
+    /// none they are refused from anywhere but this machine.
+    pub robot_token: Option<String>,
+}
+
+/// A robot to connect at start-up, as `POST /api/robot/connect` would.
+#[derive(Debug, Clone)]
+pub struct RobotStartup {
+    /// The three links.
+    pub ports: mdrl_robot::control::RobotPorts,
+    /// A finished run's id or a shipped model's name.
+    pub weights: String,
+    /// Keep learning on board.
+    pub learn: bool,
 }
 
 /// The state for `options`: the run store read back (runs cut off by a crash become
@@ -52,27 +71,63 @@ pub fn state(options: &ServeOptions) -> std::io::Result<(AppState, ShutdownTrigg
     let store = RunStore::open(&options.data_dir)?;
     let runner = Runner::new(store, options.max_concurrent_runs, PROGRESS_INTERVAL)?;
     let (sender, receiver) = tokio::sync::watch::channel(false);
+    let robot = RobotBridge::new(options.data_dir.clone(), options.robot_token.clone());
     let state = AppState {
         runner: runner.clone(),
         site: SiteDirs::at(options.site_root.clone()),
         shutdown: receiver,
+        robot: robot.clone(),
     };
-    Ok((state, ShutdownTrigger { sender, runner }))
+    Ok((
+        state,
+        ShutdownTrigger {
+            sender,
+            runner,
+            robot,
+        },
+    ))
 }
 
-/// Starts the shutdown: event streams end, queued runs become interrupted, running runs
-/// checkpoint and end as interrupted.
+/// Starts the shutdown: the robot gets speed 0, event streams end, queued runs become
+/// interrupted, running runs checkpoint and end as interrupted.
 pub struct ShutdownTrigger {
     sender: tokio::sync::watch::Sender<bool>,
     runner: Runner,
+    robot: RobotBridge,
 }
 
 impl ShutdownTrigger {
     /// Fires the shutdown.
     pub fn fire(&self) {
+        self.robot.begin_shutdown();
         let _ = self.sender.send(true);
         self.runner.begin_shutdown();
     }
+}
+
+/// Connects the robot of `--robot-*` before the server listens; an error names the flag.
+async fn connect_at_startup(state: &AppState, startup: &RobotStartup) -> std::io::Result<()> {
+    let flag = |e: ApiError| {
+        let field = e.field.as_deref().unwrap_or("weights");
+        std::io::Error::other(format!("--robot-{field}: {}", e.error))
+    };
+    let weights = names::checked("weights", &startup.weights).map_err(flag)?;
+    let weights_path =
+        robot_bridge::resolve_weights(&state.runner, &state.site.models, "weights", weights)
+            .map_err(flag)?;
+    let plan = robot_bridge::ConnectPlan {
+        ports: startup.ports.clone(),
+        weights: weights.to_string(),
+        weights_path,
+        learn: startup.learn,
+        epsilon: None,
+    };
+    let robot = state.robot.clone();
+    tokio::task::spawn_blocking(move || robot.connect(plan))
+        .await
+        .map_err(std::io::Error::other)?
+        .map_err(flag)?;
+    Ok(())
 }
 
 /// Serves until Ctrl-C or SIGTERM, then checkpoints every running run and returns. Prints the
@@ -80,22 +135,39 @@ impl ShutdownTrigger {
 pub async fn serve(options: ServeOptions) -> std::io::Result<()> {
     let (state, trigger) = state(&options)?;
     let runner = state.runner.clone();
+    let robot = state.robot.clone();
     let listener = tokio::net::TcpListener::bind(options.addr).await?;
+    if let Some(startup) = &options.robot {
+        connect_at_startup(&state, startup).await?;
+    }
     let addr = listener.local_addr()?;
     println!(
         "mdrl serve: listening on http://{addr}/ (data in {})",
         options.data_dir.display()
     );
-    axum::serve(listener, app(state))
+    if options.robot.is_some() {
+        let connected = robot.state();
+        println!(
+            "mdrl serve: robot connected, driven by {} (run {})",
+            connected.weights.as_deref().unwrap_or("?"),
+            connected.run.as_deref().unwrap_or("?")
+        );
+    }
+    // The peer's address reaches the handlers: driving the robot depends on it.
+    let service = app(state).into_make_service_with_connect_info::<SocketAddr>();
+    axum::serve(listener, service)
         .with_graceful_shutdown(async move {
             shutdown_signal().await;
-            tracing::info!("shutting down: checkpointing running runs");
+            tracing::info!("shutting down: stopping the robot, checkpointing running runs");
             trigger.fire();
         })
         .await?;
-    tokio::task::spawn_blocking(move || runner.join())
-        .await
-        .map_err(std::io::Error::other)?;
+    tokio::task::spawn_blocking(move || {
+        robot.join();
+        runner.join();
+    })
+    .await
+    .map_err(std::io::Error::other)?;
     tracing::info!("every run is saved; bye");
     Ok(())
 }

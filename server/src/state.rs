@@ -4,6 +4,7 @@ use std::path::PathBuf;
 
 use tokio::sync::watch;
 
+use crate::robot_bridge::RobotBridge;
 use crate::runner::Runner;
 
 /// The folders the site is served from.
@@ -40,4 +41,6 @@ pub struct AppState {
     pub site: SiteDirs,
     /// Turns true when the server starts shutting down; event streams end then.
     pub shutdown: watch::Receiver<bool>,
+    /// The robot the server drives, if one is connected.
+    pub robot: RobotBridge,
 }

@@ -52,6 +52,8 @@ impl TestApp {
             data_dir: data.to_path_buf(),
             site_root: site_root(),
             max_concurrent_runs: max_runs,
+            robot: None,
+            robot_token: None,
         };
         let (state, trigger) = mdrl_server::state(&options).unwrap();
         let router = mdrl_server::app(state.clone());
@@ -70,6 +72,8 @@ impl TestApp {
             data_dir: data.join("unused"),
             site_root: site_root(),
             max_concurrent_runs: 1,
+            robot: None,
+            robot_token: None,
         };
         let (_, trigger) = mdrl_server::state(&options).unwrap();
         Self {

@@ -72,7 +72,24 @@ async fn documented_operations_are_served_and_other_methods_refused() {
                 .header("content-type", "application/json")
                 .body(Body::from("{\"steps\": 0}"))
                 .unwrap();
-            let (status, bytes, _) = app.send(request).await;
+            let response = tower::ServiceExt::oneshot(app.router.clone(), request)
+                .await
+                .unwrap();
+            let status = response.status();
+            // An event stream that stays open (the robot's) is not read to its end.
+            let streaming = response
+                .headers()
+                .get("content-type")
+                .is_some_and(|v| v == "text/event-stream");
+            let bytes = if streaming {
+                Vec::new()
+            } else {
+                http_body_util::BodyExt::collect(response.into_body())
+                    .await
+                    .unwrap()
+                    .to_bytes()
+                    .to_vec()
+            };
             let body = String::from_utf8_lossy(&bytes);
             if ops.contains(&(path.clone(), method.to_string())) {
                 assert_ne!(status, StatusCode::METHOD_NOT_ALLOWED, "{method} {path}");

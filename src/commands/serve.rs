@@ -2,7 +2,8 @@
 
 use std::path::PathBuf;
 
-use mdrl_server::ServeOptions;
+use mdrl_robot::control::RobotPorts;
+use mdrl_server::{RobotStartup, ServeOptions};
 
 use crate::cli::ServeArgs;
 
@@ -17,11 +18,31 @@ pub fn run(args: ServeArgs) -> Result<(), String> {
         .with_target(false)
         .with_writer(std::io::stderr)
         .init();
+    let robot = match (
+        args.robot_kobuki,
+        args.robot_ranges,
+        args.robot_depth,
+        args.robot_weights,
+    ) {
+        (Some(kobuki), Some(ranges), Some(depth), Some(weights)) => Some(RobotStartup {
+            ports: RobotPorts {
+                kobuki,
+                ranges,
+                depth,
+                depth_size: args.robot_depth_size,
+            },
+            weights,
+            learn: args.robot_learn,
+        }),
+        _ => None, // clap requires all four together
+    };
     let options = ServeOptions {
         addr: args.addr,
         data_dir: args.data,
         site_root,
         max_concurrent_runs: args.max_runs as usize,
+        robot,
+        robot_token: args.robot_token,
     };
     let runtime = tokio::runtime::Builder::new_multi_thread()
         .enable_all()

@@ -6,6 +6,7 @@ pub mod metrics;
 pub mod models;
 pub mod openapi;
 pub mod presets;
+pub mod robot;
 pub mod runs;
 pub mod weights;
 pub mod worlds;

@@ -23,6 +23,10 @@ fn id_parameter() -> Value {
     })
 }
 
+fn robot_ref() -> Value {
+    json!({ "$ref": "#/components/schemas/Robot" })
+}
+
 fn run_ref() -> Value {
     json!({ "$ref": "#/components/schemas/Run" })
 }
@@ -32,12 +36,14 @@ pub fn openapi() -> Value {
     let not_found = error_response("No run with that id");
     let bad_id = error_response("The id is not a valid id");
     let conflict = error_response("The run's status does not allow it");
+    let forbidden =
+        error_response("A driving route from off the loopback interface without the robot token");
     json!({
         "openapi": "3.1.0",
         "info": {
             "title": "mdrl",
             "version": env!("CARGO_PKG_VERSION"),
-            "description": "Training runs of memory-based deep RL for robot exploration (DQN and pixel DDPG), their live progress, metrics and weights."
+            "description": "Training runs of memory-based deep RL for robot exploration (DQN and pixel DDPG), their live progress, metrics and weights, and a real robot driven by them."
         },
         "paths": {
             "/api/health": { "get": {
@@ -149,12 +155,99 @@ pub fn openapi() -> Value {
                 "summary": "Models the viewer can load: shipped weights and finished runs",
                 "responses": { "200": json_response("Name, source, URL and weights header of each", json!({ "type": "array", "items": { "type": "object" } })) }
             }},
+            "/api/robot": { "get": {
+                "summary": "The robot's state: connected or not, status, step, odometry pose, IR ranges, bumpers, battery, the command on the wire, the weights driving it",
+                "responses": { "200": json_response("The state", robot_ref()) }
+            }},
+            "/api/robot/events": { "get": {
+                "summary": "Server-Sent Events of the robot: `state` first and then at most 10 a second while it drives, `status` at every change (disconnected, connecting, driving, paused, stopped, failed), `policy` when other weights take over, `lagged` when a slow client missed some. Lives across connections; ends when the server shuts down.",
+                "responses": { "200": { "description": "An event stream", "content": { "text/event-stream": { "schema": { "type": "string" } } } } }
+            }},
+            "/api/robot/connect": { "post": {
+                "summary": "Connect the robot (two serial ports and a depth source) and drive it with the weights of a finished run or a shipped model. Driving route: from off the loopback interface it needs `Authorization: Bearer TOKEN` (mdrl serve --robot-token).",
+                "security": [{}, { "robotToken": [] }],
+                "requestBody": { "required": true, "content": { "application/json": { "schema": { "$ref": "#/components/schemas/RobotConnect" } } } },
+                "responses": {
+                    "200": json_response("Connected and driving", robot_ref()),
+                    "400": error_response("A missing or bad field, or a port or depth source that cannot be opened; `field` names it"),
+                    "403": forbidden.clone(),
+                    "404": error_response("No finished run or shipped model by that name (field `weights`)"),
+                    "409": error_response("A robot is connected already"),
+                    "413": error_response("The body is over 64 KiB"),
+                    "415": error_response("The body is not application/json"),
+                    "503": error_response("The server is shutting down"),
+                    "504": error_response("A board was opened but never reported; `field` names it")
+                }
+            }},
+            "/api/robot/policy": { "post": {
+                "summary": "Let other weights (a finished run or a shipped model, same algorithm and n) drive the connected robot from its next step. Driving route.",
+                "security": [{}, { "robotToken": [] }],
+                "requestBody": { "required": true, "content": { "application/json": { "schema": { "type": "object", "required": ["weights"], "properties": { "weights": { "type": "string" } }, "additionalProperties": false } } } },
+                "responses": {
+                    "200": json_response("The new weights drive it", robot_ref()),
+                    "400": error_response("A bad name, or weights of another algorithm or n (field `weights`)"),
+                    "403": forbidden.clone(),
+                    "404": error_response("No finished run or shipped model by that name"),
+                    "409": error_response("No robot is connected"),
+                    "415": error_response("The body is not application/json")
+                }
+            }},
+            "/api/robot/stop": { "post": {
+                "summary": "Speed 0 at once, then the run on the robot checkpoints and the ports are let go. Driving route.",
+                "security": [{}, { "robotToken": [] }],
+                "responses": {
+                    "200": json_response("Stopped", robot_ref()),
+                    "403": forbidden,
+                    "409": error_response("No robot is connected")
+                }
+            }},
             "/api/openapi.json": { "get": {
                 "summary": "This document",
                 "responses": { "200": json_response("OpenAPI 3.1", json!({ "type": "object" })) }
             }}
         },
-        "components": { "schemas": {
+        "components": {
+        "securitySchemes": {
+            "robotToken": { "type": "http", "scheme": "bearer", "description": "The token of mdrl serve --robot-token; requests from 127.0.0.1 or ::1 need none" }
+        },
+        "schemas": {
+            "RobotConnect": {
+                "type": "object",
+                "required": ["kobuki", "ranges", "depth", "weights"],
+                "additionalProperties": false,
+                "properties": {
+                    "kobuki": { "type": "string", "description": "The Kobuki's serial port (/dev/ttyUSB0, or a pty of mdrl emulate)" },
+                    "ranges": { "type": "string", "description": "The IR Arduino's serial port" },
+                    "depth": { "type": "string", "description": "tcp:HOST:PORT (a live stream) or a file or pipe of raw 16-bit little-endian millimetre frames" },
+                    "depth_size": { "type": "string", "description": "WIDTHxHEIGHT of the depth frames, default 640x480" },
+                    "weights": { "type": "string", "description": "A finished run's id or a shipped model's name (GET /api/models)" },
+                    "learn": { "type": "boolean", "description": "Keep learning on board (default false)" },
+                    "epsilon": { "type": "number", "minimum": 0, "maximum": 1, "description": "Exploration: ε for DQN, σ for DDPG" }
+                }
+            },
+            "Robot": {
+                "type": "object",
+                "properties": {
+                    "connected": { "type": "boolean" },
+                    "status": { "type": "string", "enum": ["disconnected", "connecting", "driving", "paused", "stopped", "failed"] },
+                    "step": { "type": "integer" },
+                    "pose": { "type": ["object", "null"], "description": "Odometry, from where it connected", "properties": { "x": { "type": "number" }, "y": { "type": "number" }, "yaw": { "type": "number" } } },
+                    "ranges": { "type": ["array", "null"], "items": { "type": "number" }, "description": "IR ranges [left, centre, right], metres" },
+                    "bumpers": { "type": ["object", "null"], "properties": { "left": { "type": "boolean" }, "centre": { "type": "boolean" }, "right": { "type": "boolean" } } },
+                    "battery_v": { "type": ["number", "null"] },
+                    "charger": { "type": ["string", "null"], "enum": ["charged", "charging", "discharging", null] },
+                    "speed_mm_s": { "type": "integer", "description": "The BaseControl on the wire now" },
+                    "radius_mm": { "type": "integer" },
+                    "collided": { "type": "boolean" },
+                    "collisions": { "type": "integer" },
+                    "hazard_stops": { "type": "integer" },
+                    "weights": { "type": ["string", "null"] },
+                    "learning": { "type": "boolean" },
+                    "run": { "type": ["string", "null"], "description": "The run on the robot, a directory of DATA/robot/" },
+                    "ports": { "type": ["object", "null"] },
+                    "error": { "type": ["string", "null"] }
+                }
+            },
             "Error": {
                 "type": "object",
                 "required": ["error", "field"],
