@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Every check, as CI runs it (.ci/run calls this). On a fresh machine it first installs what it
-# needs: the wasm target, wasm-bindgen's test runner at the version in Cargo.lock, and node.
+# needs (scripts/setup.sh --browser): the wasm target, wasm-bindgen-cli at the version in
+# Cargo.lock, node and npm, Debian's chromium and chromedriver, fonts, the e2e npm packages.
 #
 #   bash scripts/test.sh
 #
@@ -12,21 +13,7 @@ step() { printf '\n== %s\n' "$*"; }
 started=$(date +%s)
 
 step "set-up"
-rustup target add wasm32-unknown-unknown
-rustup component add rustfmt clippy
-# The runner must match the wasm-bindgen crate exactly. `--locked` fails on these machines
-# (its lockfile wants crates newer than the registry has), so it resolves afresh.
-bindgen_version=$(awk '/^name = "wasm-bindgen"$/ { getline; gsub(/"/, "", $3); print $3; exit }' Cargo.lock)
-if ! wasm-bindgen-test-runner --version 2>/dev/null | grep -q " ${bindgen_version}\$"; then
-  cargo install wasm-bindgen-cli --version "${bindgen_version}"
-fi
-if ! command -v node >/dev/null; then
-  apt-get update && apt-get install -y nodejs
-fi
-# `mdrl plot` lays out its text with a TrueType font found at run time.
-if [ ! -f /usr/share/fonts/truetype/dejavu/DejaVuSans.ttf ] && [ -z "${MDRL_FONT:-}" ]; then
-  apt-get update && apt-get install -y fonts-dejavu-core
-fi
+bash scripts/setup.sh --browser
 
 step "format"
 cargo fmt --all -- --check
@@ -40,13 +27,19 @@ RUSTDOCFLAGS="-D warnings" cargo doc --workspace --no-deps
 step "native tests"
 cargo test --workspace
 
-step "wasm build of the shared core"
-cargo build --target wasm32-unknown-unknown -p mdrl-core -p mdrl-sim
-# mdrl-learn (burn) is type-checked for wasm rather than built: the same errors surface, and a
-# full wasm build of burn with optimised dependencies would add about seven minutes.
-cargo check --target wasm32-unknown-unknown -p mdrl-learn
-
 step "wasm tests (node): the golden digest must match the native one"
 cargo test --target wasm32-unknown-unknown -p mdrl-sim --test golden_digest
+
+step "wasm tests in headless Chromium: golden digest, the shipped policy acts"
+# The same profile as the bundle below, so burn is built for wasm once.
+CHROMEDRIVER=$(command -v chromedriver) \
+  cargo test --target wasm32-unknown-unknown --profile web -p mdrl-web --test browser
+
+step "browser bundle"
+bash scripts/build_web.sh
+
+step "end to end in headless Chromium: the page, the viewer and the dashboard"
+cargo build -p mdrl
+node tests/e2e/browser.mjs --out "${CARGO_TARGET_DIR:-target}/e2e"
 
 step "all checks passed in $(( $(date +%s) - started )) s"

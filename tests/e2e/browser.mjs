@@ -75,8 +75,11 @@ try {
   const b = await status();
   check(a.pose.x !== b.pose.x || a.pose.y !== b.pose.y || a.pose.yaw !== b.pose.yaw, "the robot's pose changes");
 
-  // Policy step time at the fastest speed, measured in the page.
-  const stepMs = await page.evaluate(() => window.mdrl.timeSteps(200));
+  // Policy step time, measured in the page over 600 steps (one 500-step window closes, so the
+  // charts have a point); then the view for the README.
+  const stepMs = await page.evaluate(() => window.mdrl.timeSteps(600));
+  await page.evaluate(() => new Promise((done) => requestAnimationFrame(() => requestAnimationFrame(done))));
+  await page.screenshot({ path: join(out, "viewer.png") });
 
   await page.selectOption("#world", "complex");
   check(await waitFor(() => JSON.parse(window.mdrl.status()).world === "complex", null, "world"), "switching world to complex");
@@ -89,7 +92,7 @@ try {
   check(await waitFor((v) => window.mdrl.modelUrl() === v && JSON.parse(window.mdrl.status()).step > 3, other, "model"),
     "switching model");
   check((await status()).policy.algorithm === "ddpg", "the other shipped model is the DDPG");
-  await page.screenshot({ path: join(out, "viewer.png") });
+  await page.screenshot({ path: join(out, "viewer-switched.png") });
 
   // The dashboard: start a short run, follow it to the end.
   await page.click("#tab-train");

@@ -98,6 +98,9 @@ pub fn draw(ctx: &CanvasRenderingContext2d, scene: &Scene<'_>, width: f64, heigh
     );
     ctx.set_fill_style_str(FLOOR);
     ctx.fill();
+    // Everything else stays on the floor (the camera's field of view would reach past walls).
+    ctx.save();
+    ctx.clip();
     draw_coverage(ctx, &view, scene.coverage);
     for shape in &scene.world.shapes {
         draw_shape(ctx, &view, shape);
@@ -109,6 +112,7 @@ pub fn draw(ctx: &CanvasRenderingContext2d, scene: &Scene<'_>, width: f64, heigh
         ctx.fill_rect(x - 2.0, y - 2.0, 4.0, 4.0);
     }
     draw_robot(ctx, &view, scene);
+    ctx.restore();
 }
 
 fn polygon(ctx: &CanvasRenderingContext2d, view: &Projection, points: &[[f32; 2]]) {

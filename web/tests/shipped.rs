@@ -1,0 +1,67 @@
+//! The shipped weights (`web/models/`): each decodes into the current networks (a file made by
+//! an older network fails here, so a stale model cannot reach the page), and the shipped DQN
+//! beats a random policy on coverage in `simple` over a fixed seeded run.
+#![cfg(not(target_arch = "wasm32"))]
+
+use mdrl_core::{BaselineAgent, BaselinePolicy, Body};
+use mdrl_learn::{Algorithm, Policy, cpu_device};
+use mdrl_sim::{SimBody, SimConfig, shipped};
+use mdrl_web::Viewer;
+
+const STEPS: u64 = 2_000;
+/// Not the seed the DQN checkpoint was chosen with (7), so the test does not grade its own pick.
+const SEED: u64 = 3;
+
+fn model(name: &str) -> Policy {
+    let path = format!("{}/models/{name}", env!("CARGO_MANIFEST_DIR"));
+    let bytes = std::fs::read(&path).unwrap_or_else(|e| panic!("{path}: {e}"));
+    Policy::from_bytes(&bytes, &cpu_device()).unwrap_or_else(|e| panic!("{path}: {e}"))
+}
+
+#[test]
+fn every_shipped_model_decodes_into_the_current_networks() {
+    let dqn = model("dqn-n8-simple.mdrl");
+    assert_eq!(
+        (dqn.header.algorithm, dqn.stack_frames()),
+        (Algorithm::Dqn, 8)
+    );
+    let ddpg = model("ddpg-simple.mdrl");
+    assert_eq!(
+        (ddpg.header.algorithm, ddpg.stack_frames()),
+        (Algorithm::Ddpg, 1)
+    );
+    for policy in [dqn, ddpg] {
+        let (action, _) = policy.act(&vec![0.5; policy.stack_frames() * mdrl_core::FRAME_LEN]);
+        let twist = action.to_twist(&mdrl_core::ActionConfig::default());
+        assert!(twist.linear.is_finite() && twist.angular.is_finite());
+    }
+}
+
+#[test]
+fn the_shipped_dqn_covers_more_of_simple_than_a_random_policy() {
+    let world = shipped::world("simple").unwrap().unwrap();
+    let mut viewer = Viewer::from_parts(world.clone(), model("dqn-n8-simple.mdrl"), SEED).unwrap();
+    for k in 0..STEPS {
+        viewer.step_at(k as f64 * 0.2).unwrap();
+    }
+    let learnt = viewer.trainer().body().coverage().fraction();
+
+    let mut body = SimBody::new(world, SimConfig::default(), SEED).unwrap();
+    let mut random = BaselineAgent::new(BaselinePolicy::Random, SEED);
+    let mut collided = false;
+    for _ in 0..STEPS {
+        let sensors = body.sense().unwrap();
+        let action = mdrl_core::Action::Discrete(random.act(sensors.ranges, collided));
+        collided = body
+            .drive(action.to_twist(&mdrl_core::ActionConfig::default()))
+            .unwrap()
+            .collided;
+    }
+    let random = body.coverage().fraction();
+    assert!(
+        learnt > random,
+        "the shipped DQN covered {:.1} % of simple, a random policy {:.1} %",
+        100.0 * learnt,
+        100.0 * random
+    );
+}
