@@ -1,6 +1,6 @@
 // Wires the page to the wasm API (web/src) and the server's REST API. No simulation,
 // learning or drawing logic lives here: the viewer steps and draws in WebAssembly.
-import init, { Viewer, backend, draw_metric_charts } from "./pkg/mdrl_web.js";
+import init, { RobotTrack, Viewer, backend, draw_metric_charts } from "./pkg/mdrl_web.js";
 
 const $ = (id) => document.getElementById(id);
 const canvases = {
@@ -18,6 +18,7 @@ window.mdrlStats = stats;
 window.mdrl = {
   status: () => viewer.status(),
   modelUrl: () => viewerModel,
+  robotPoints: () => robotTrack?.len() ?? 0,
   // Mean milliseconds of `n` policy steps (sense, fuse, stack, forward, drive).
   timeSteps: (n) => {
     const t0 = performance.now();
@@ -279,15 +280,68 @@ on("start-run", "click", async () => {
   await follow(run.id);
 });
 
+// ---- the real robot, through the server's robot bridge ----
+
+let robotTrack = null;
+let robotEvents = null;
+
+function showRobot(state) {
+  robotTrack ??= new RobotTrack();
+  if (state.pose) {
+    const r = state.ranges ?? [-1, -1, -1];
+    robotTrack.push(state.pose.x, state.pose.y, state.pose.yaw, state.collided, r[0], r[1], r[2]);
+  }
+  robotTrack.draw($("robot-canvas").getContext("2d"), $("robot-canvas").width, $("robot-canvas").height);
+  const rows = [
+    ["status", state.status], ["step", state.step],
+    ["pose", state.pose ? `${state.pose.x.toFixed(2)} m, ${state.pose.y.toFixed(2)} m, ${state.pose.yaw.toFixed(2)} rad` : "–"],
+    ["IR left / centre / right", state.ranges ? state.ranges.map((v) => `${v.toFixed(2)} m`).join(" / ") : "–"],
+    ["bumpers", state.bumpers ? JSON.stringify(state.bumpers) : "–"],
+    ["battery", state.battery_v ? `${state.battery_v.toFixed(1)} V (${state.charger})` : "–"],
+    ["collisions", state.collisions], ["weights", state.weights ?? "–"], ["error", state.error ?? "–"],
+  ];
+  $("robot-status").replaceChildren(...rows.flatMap(([k, v]) => {
+    const dt = document.createElement("dt");
+    dt.textContent = k;
+    const dd = document.createElement("dd");
+    dd.textContent = v;
+    return [dt, dd];
+  }));
+}
+
+function followRobot() {
+  robotEvents?.close();
+  robotTrack ??= new RobotTrack();
+  robotEvents = new EventSource("/api/robot/events");
+  robotEvents.addEventListener("state", (e) => showRobot(JSON.parse(e.data)));
+  robotEvents.addEventListener("status", () => getJson("/api/robot").then(showRobot, (err) => { $("robot-message").textContent = String(err); }));
+}
+
+$("robot-connect").addEventListener("submit", (e) => {
+  e.preventDefault();
+  const body = JSON.stringify({
+    kobuki: $("robot-kobuki").value, ranges: $("robot-ranges").value,
+    depth: $("robot-depth").value, weights: $("robot-weights").value,
+    ...($("robot-depth-size").value ? { depth_size: $("robot-depth-size").value } : {}),
+  });
+  robotTrack?.clear();
+  post("/api/robot/connect", body).then(followRobot, (err) => { $("robot-message").textContent = String(err); });
+});
+on("robot-stop", "click", () => post("/api/robot/stop")
+  .then(() => getJson("/api/robot"))
+  .then(showRobot, (err) => { $("robot-message").textContent = String(err); }));
+
 function showTab(name) {
-  $("view-watch").hidden = name !== "watch";
-  $("view-train").hidden = name !== "train";
-  $("tab-watch").classList.toggle("active", name === "watch");
-  $("tab-train").classList.toggle("active", name === "train");
+  for (const tab of ["watch", "train", "robot"]) {
+    $(`view-${tab}`).hidden = name !== tab;
+    $(`tab-${tab}`).classList.toggle("active", name === tab);
+  }
   if (name === "train") listRuns().catch((e) => trainSay(String(e)));
+  if (name === "robot") followRobot();
 }
 on("tab-watch", "click", () => showTab("watch"));
 on("tab-train", "click", () => showTab("train"));
+on("tab-robot", "click", () => showTab("robot"));
 
 async function main() {
   await init();

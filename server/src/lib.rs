@@ -2,7 +2,7 @@
 //! progress over Server-Sent Events, a crash-safe run store in the data dir, the runs' weights,
 //! and the browser page from the same origin.
 //!
-//! [`app`] builds the router from an [`AppState`]; [`serve`] binds it, recovers the run
+//! [`app()`] builds the router from an [`AppState`]; [`serve()`] binds it, recovers the run
 //! store, connects the robot when asked to ([`robot_bridge`]), and shuts down gracefully on
 //! Ctrl-C or SIGTERM: the robot gets speed 0 first, then every running run checkpoints.
 #![warn(missing_docs)]

@@ -106,6 +106,39 @@ try {
   check(await waitFor(() => document.querySelectorAll("#runs tbody tr").length === 1, null, "runs table"), "the run is listed");
   await page.screenshot({ path: join(out, "dashboard.png") });
 
+  // The real robot's view, with `mdrl emulate` as the robot: connect from the Robot tab and
+  // see its odometry path drawn.
+  const emulator = spawn(mdrl, ["emulate", "--world", "simple"], { stdio: ["pipe", "pipe", "ignore"] });
+  try {
+    const ready = await new Promise((ok, fail) => {
+      let text = "";
+      emulator.stdout.on("data", (chunk) => {
+        text += chunk;
+        for (const line of text.split("\n")) {
+          try {
+            const event = JSON.parse(line);
+            if (event.event === "ready") ok(event);
+          } catch { /* a partial line */ }
+        }
+      });
+      emulator.on("exit", (code) => fail(new Error(`mdrl emulate exited with ${code}`)));
+    });
+    await page.click("#tab-robot");
+    await page.fill("#robot-kobuki", ready.kobuki);
+    await page.fill("#robot-ranges", ready.ranges);
+    await page.fill("#robot-depth", ready.depth);
+    await page.fill("#robot-depth-size", ready.depth_size);
+    await page.click("#robot-connect button[type=submit]");
+    check(await waitFor(() => window.mdrl.robotPoints() > 3, null, "robot path", 120_000),
+      "the real robot's path is drawn from the robot bridge");
+    await page.screenshot({ path: join(out, "robot.png") });
+    await page.click("#robot-stop");
+    check(await waitFor(() => /stopped|disconnected/.test(document.querySelector("#robot-status").textContent), null, "robot stop"),
+      "the robot stops from the page");
+  } finally {
+    emulator.kill("SIGTERM");
+  }
+
   check(console_.length === 0, `no console errors or warnings${console_.length ? ": " + console_.join(" | ") : ""}`);
 
   const bundle = statSync(join(root, "web", "pkg", "mdrl_web_bg.wasm")).size;

@@ -6,14 +6,17 @@
 //!   with the exploration path and the metrics windows of the run so far;
 //! - drawing: the top-down world with the robot, its IR rays, the camera's field of view, the
 //!   path, collision points and the coverage overlay ([`top_down`]); the fused depth frame and
-//!   the short-term memory stack ([`frames`]); line charts of metric windows ([`charts`]).
+//!   the short-term memory stack ([`frames`]); line charts of metric windows ([`charts`]);
+//! - [`RobotTrack`]: the real robot's odometry path from the server's robot bridge.
 #![warn(missing_docs)]
 
 pub mod charts;
 pub mod frames;
+pub mod robot_track;
 pub mod top_down;
 pub mod viewer;
 
+pub use robot_track::RobotTrack;
 pub use viewer::Viewer;
 
 use wasm_bindgen::prelude::*;
