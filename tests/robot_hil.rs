@@ -34,8 +34,13 @@ impl Drop for TempDir {
     }
 }
 
-/// Weights for the robot to start from: a short seeded run in the simulator, made once per
-/// test binary (no shipped weights exist yet).
+/// The shipped DQN (n = 8) that the page shows: what a user puts on the robot first.
+fn shipped_weights() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("web/models/dqn-n8-simple.mdrl")
+}
+
+/// Weights for the learning tests to start from: a short seeded run with n = 1, which learns
+/// quickly enough on board for the battery test, made once per test binary.
 fn weights() -> &'static Path {
     static WEIGHTS: OnceLock<(TempDir, PathBuf)> = OnceLock::new();
     &WEIGHTS
@@ -206,6 +211,15 @@ struct Rig {
 
 impl Rig {
     fn new(name: &str, emulator_args: &[&str], robot_args: &[&str]) -> Self {
+        Self::with_weights(name, weights(), emulator_args, robot_args)
+    }
+
+    fn with_weights(
+        name: &str,
+        weights: &Path,
+        emulator_args: &[&str],
+        robot_args: &[&str],
+    ) -> Self {
         let mut args: Vec<String> = ["emulate", "--world", "simple"].map(String::from).to_vec();
         args.extend(emulator_args.iter().map(|s| s.to_string()));
         let emulator = Process::spawn(&args);
@@ -223,7 +237,7 @@ impl Rig {
             "--depth-size".into(),
             s(&ready["depth_size"]),
             "--weights".into(),
-            weights().display().to_string(),
+            weights.display().to_string(),
             "--data".into(),
             data.0.display().to_string(),
         ];
@@ -255,8 +269,8 @@ fn step_at_least(n: u64) -> impl Fn(&Value) -> bool {
 
 #[test]
 fn the_robot_drives_200_control_steps_in_simple_at_5_hz_and_odometry_tracks_the_simulator() {
-    // A little exploration, so that a barely trained policy does not only turn on the spot.
-    let mut rig = Rig::new("drive", &[], &["--steps", "200", "--epsilon", "0.3"]);
+    // The shipped weights, greedy: what the page shows, now on the (emulated) robot.
+    let mut rig = Rig::with_weights("drive", &shipped_weights(), &[], &["--steps", "200"]);
     let stopped = rig.robot.wait("stopped", event("stopped"));
     assert!(rig.robot.wait_exit().success(), "{stopped}");
     assert_eq!(stopped["steps_driven"], 200, "{stopped}");
