@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # API latency under load (issue: p99 ≤ 50 ms): `GET /api/runs` and `GET /api/runs/{id}` hit by
-# wrk, a separate load tool, with 32 connections for 20 s each, while one training run
-# (the dqn-n8 preset) is going on the same server. Figures go into docs/BENCHMARKS.md.
+# wrk, a separate load tool, for 20 s each with 4 and with 32 connections (one wrk thread, as
+# the machine has only two cores), while one training run (the dqn-n8 preset) is learning on
+# the same server. Figures go into docs/BENCHMARKS.md.
 #
 #   bash scripts/bench_api.sh            (installs wrk with apt-get when it is missing)
 set -euo pipefail
@@ -21,8 +22,10 @@ id=$(curl -sf -X POST "$url/api/runs" -H 'content-type: application/json' \
 # Wait until the run trains (past learning_starts, so every step does a gradient update).
 until curl -sf "$url/api/runs/$id" | grep -q '"step":1[0-9][0-9][0-9]'; do sleep 1; done
 echo "training run $id is learning; cores: $(nproc)"
-for path in /api/runs "/api/runs/$id"; do
-  echo "== GET $path"
-  wrk -t2 -c32 -d20s --latency "$url$path" | sed -n '/Latency Distribution/,/Requests\/sec/p'
+for connections in 4 32; do
+  for path in /api/runs "/api/runs/$id"; do
+    echo "== GET $path, $connections connections"
+    wrk -t1 -c"$connections" -d20s --latency "$url$path" | sed -n '/Latency Distribution/,/Requests\/sec/p'
+  done
 done
-curl -s "$url/api/runs/$id" | sed 's/.*"step":\([0-9]*\).*/training step reached: \1/'
+curl -s "$url/api/runs/$id" | sed 's/^{"id":"[^"]*","status":"[a-z]*","step":\([0-9]*\).*/training step reached: \1/'
