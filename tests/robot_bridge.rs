@@ -11,8 +11,11 @@
 //! Every wait is on an observable event (a log line, an SSE event) with a generous deadline
 //! that only fails the test; nothing sleeps for a result.
 
+mod common;
+
+use common::{TempDir, agent, get_json, post_json};
 use std::io::{BufRead, BufReader};
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::{Child, ChildStdout, Command, Stdio};
 use std::sync::mpsc;
 use std::sync::{Arc, Condvar, Mutex};
@@ -23,23 +26,6 @@ use serde_json::{Value, json};
 const MDRL: &str = env!("CARGO_BIN_EXE_mdrl");
 /// Long enough for a loaded 2-core machine; a test that waits this long has failed.
 const DEADLINE: Duration = Duration::from_secs(240);
-
-struct TempDir(PathBuf);
-
-impl TempDir {
-    fn new(name: &str) -> Self {
-        let path = std::env::temp_dir().join(format!("mdrl-bridge-{name}-{}", std::process::id()));
-        let _ = std::fs::remove_dir_all(&path);
-        std::fs::create_dir_all(&path).unwrap();
-        TempDir(path)
-    }
-}
-
-impl Drop for TempDir {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_dir_all(&self.0);
-    }
-}
 
 /// `mdrl emulate`, its JSON-lines log collected as it comes.
 struct Emulator {
@@ -181,31 +167,6 @@ impl Drop for Server {
     }
 }
 
-fn agent() -> ureq::Agent {
-    ureq::Agent::config_builder()
-        .http_status_as_error(false)
-        .build()
-        .into()
-}
-
-fn get_json(url: &str) -> (u16, Value) {
-    let mut response = agent().get(url).call().unwrap();
-    let status = response.status().as_u16();
-    let text = response.body_mut().read_to_string().unwrap();
-    (status, serde_json::from_str(&text).unwrap_or(Value::Null))
-}
-
-fn post_json(url: &str, body: &str) -> (u16, Value) {
-    let mut response = agent()
-        .post(url)
-        .header("content-type", "application/json")
-        .send(body)
-        .unwrap();
-    let status = response.status().as_u16();
-    let text = response.body_mut().read_to_string().unwrap();
-    (status, serde_json::from_str(&text).unwrap_or(Value::Null))
-}
-
 /// An SSE stream read on its own thread, so that waiting on it has a deadline.
 struct Events(mpsc::Receiver<(String, Value)>);
 
@@ -258,8 +219,8 @@ fn follow_run(url: &str, id: &str) {
 
 #[test]
 fn serve_drives_the_emulated_robot_switches_its_policy_and_stops_it() {
-    let data = TempDir::new("data");
-    let site = TempDir::new("site");
+    let data = TempDir::new("bridge-data");
+    let site = TempDir::new("bridge-site");
     let checkout = Path::new(env!("CARGO_MANIFEST_DIR"));
     std::fs::copy(checkout.join("index.html"), site.0.join("index.html")).unwrap();
     let models = site.0.join("web").join("models");

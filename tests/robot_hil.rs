@@ -5,6 +5,9 @@
 //! logs (with generous deadlines that only fail a test) and compare the two processes' times,
 //! never sleeping for a result.
 
+mod common;
+
+use common::TempDir;
 use std::io::{BufRead, BufReader, Write};
 use std::path::{Path, PathBuf};
 use std::process::{Child, ChildStdin, Command, Stdio};
@@ -17,23 +20,6 @@ const MDRL: &str = env!("CARGO_BIN_EXE_mdrl");
 /// Long enough for a loaded 2-core machine; a test that waits this long has failed.
 const DEADLINE: Duration = Duration::from_secs(180);
 
-struct TempDir(PathBuf);
-
-impl TempDir {
-    fn new(name: &str) -> Self {
-        let path = std::env::temp_dir().join(format!("mdrl-hil-{name}-{}", std::process::id()));
-        let _ = std::fs::remove_dir_all(&path);
-        std::fs::create_dir_all(&path).unwrap();
-        TempDir(path)
-    }
-}
-
-impl Drop for TempDir {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_dir_all(&self.0);
-    }
-}
-
 /// The shipped DQN (n = 8) that the page shows: what a user puts on the robot first.
 fn shipped_weights() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("web/models/dqn-n8-simple.mdrl")
@@ -45,7 +31,7 @@ fn weights() -> &'static Path {
     static WEIGHTS: OnceLock<(TempDir, PathBuf)> = OnceLock::new();
     &WEIGHTS
         .get_or_init(|| {
-            let dir = TempDir::new("weights");
+            let dir = TempDir::new("hil-weights");
             let out = Command::new(MDRL)
                 .args([
                     "train", "--preset", "dqn-n1", "--world", "simple", "--steps", "300",
@@ -224,7 +210,7 @@ impl Rig {
         args.extend(emulator_args.iter().map(|s| s.to_string()));
         let emulator = Process::spawn(&args);
         let ready = emulator.wait("ready", event("ready"));
-        let data = TempDir::new(name);
+        let data = TempDir::new(&format!("hil-{name}"));
         let s = |v: &Value| v.as_str().unwrap().to_string();
         let mut args = vec![
             "robot".to_string(),

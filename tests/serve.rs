@@ -5,29 +5,15 @@
 //! `interrupted`, resumed, and its metrics continue from the last checkpoint with no step
 //! duplicated or missing. And SIGTERM: a graceful stop checkpoints the running run.
 
+mod common;
+
+use common::{TempDir, agent, get_json, post_json};
 use std::io::{BufRead, BufReader};
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::{Child, Command, Stdio};
 
 use mdrl_learn::{MetricRecord, Policy, cpu_device};
 use serde_json::Value;
-
-struct TempDir(PathBuf);
-
-impl TempDir {
-    fn new(name: &str) -> Self {
-        let path = std::env::temp_dir().join(format!("mdrl-serve-{name}-{}", std::process::id()));
-        let _ = std::fs::remove_dir_all(&path);
-        std::fs::create_dir_all(&path).unwrap();
-        Self(path)
-    }
-}
-
-impl Drop for TempDir {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_dir_all(&self.0);
-    }
-}
 
 /// A running `mdrl serve` and its base URL.
 struct Server {
@@ -69,31 +55,6 @@ impl Drop for Server {
     }
 }
 
-fn agent() -> ureq::Agent {
-    ureq::Agent::config_builder()
-        .http_status_as_error(false)
-        .build()
-        .into()
-}
-
-fn get_json(url: &str) -> (u16, Value) {
-    let mut response = agent().get(url).call().unwrap();
-    let status = response.status().as_u16();
-    let text = response.body_mut().read_to_string().unwrap();
-    (status, serde_json::from_str(&text).unwrap_or(Value::Null))
-}
-
-fn post_json(url: &str, body: &str) -> (u16, Value) {
-    let mut response = agent()
-        .post(url)
-        .header("content-type", "application/json")
-        .send(body)
-        .unwrap();
-    let status = response.status().as_u16();
-    let text = response.body_mut().read_to_string().unwrap();
-    (status, serde_json::from_str(&text).unwrap_or(Value::Null))
-}
-
 /// Reads the run's SSE stream until `until` holds for an event; returns the events.
 fn follow(url: &str, id: &str, until: impl Fn(&str, &Value) -> bool) -> Vec<(String, Value)> {
     let response = agent()
@@ -133,7 +94,7 @@ fn finished(name: &str, value: &Value) -> bool {
 
 #[test]
 fn a_posted_run_finishes_and_serves_metrics_and_weights() {
-    let data = TempDir::new("e2e");
+    let data = TempDir::new("serve-e2e");
     let server = Server::start(&data.0);
     let url = &server.url;
     let (status, run) = post_json(&format!("{url}/api/runs"), &run_config(200));
@@ -180,7 +141,7 @@ fn a_posted_run_finishes_and_serves_metrics_and_weights() {
 
 #[test]
 fn a_run_killed_with_its_server_resumes_with_every_step_recorded_once() {
-    let data = TempDir::new("crash");
+    let data = TempDir::new("serve-crash");
     let id = {
         let server = Server::start(&data.0);
         let (status, run) = post_json(&format!("{}/api/runs", server.url), &run_config(400));
@@ -228,7 +189,7 @@ fn a_run_killed_with_its_server_resumes_with_every_step_recorded_once() {
 
 #[test]
 fn sigterm_checkpoints_the_running_run_before_exiting() {
-    let data = TempDir::new("sigterm");
+    let data = TempDir::new("serve-sigterm");
     let mut server = Server::start(&data.0);
     let (_, run) = post_json(&format!("{}/api/runs", server.url), &run_config(5_000));
     let id = run["id"].as_str().unwrap().to_string();
