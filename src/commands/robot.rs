@@ -129,9 +129,8 @@ pub fn run(args: RobotArgs) -> Result<(), String> {
         .run(args.steps, &mut logger)
         .map(|ended| ended.as_str().to_string());
 
-    // Speed 0 first, then save what was learned, then let go of the ports.
-    stop.stop();
     let _ = path_log.flush();
+    // Speed 0 first, then save what was learned, then let go of the ports.
     let finished = control.finish();
     log(json!({
         "event": "stopped",

@@ -142,7 +142,9 @@ impl<B: Body> Job<B> {
             .trainer
             .steps()
             .is_multiple_of(self.trainer.config().checkpoint_every)
-            || self.trainer.is_finished()
+            // The step that spends the budget, once: a caller stepping past it does not
+            // rewrite the checkpoint every step.
+            || self.trainer.steps() == self.trainer.config().steps
         {
             self.save()?;
         }

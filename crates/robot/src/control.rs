@@ -15,7 +15,7 @@ use std::path::Path;
 use std::time::{Duration, Instant};
 
 use mdrl_core::ConfigError;
-use mdrl_learn::run_dir::{RunDir, files};
+use mdrl_learn::run_dir::RunDir;
 use mdrl_learn::run_name::run_name;
 use mdrl_learn::{Algorithm, Device, Job, JobError, Policy, RunConfig, StepReport};
 
@@ -225,13 +225,8 @@ pub fn resume_job(
     device: &Device,
 ) -> Result<Job<KobukiBody>, RunError> {
     let bad = run_error("resume");
+    // Fails when the directory has no checkpoint, naming it.
     RunDir::open(path).map_err(|e| bad(&e))?;
-    if !path.join(files::CHECKPOINT).is_file() {
-        return Err(bad(&format!(
-            "{}: the run has no checkpoint",
-            path.display()
-        )));
-    }
     let config = Job::<KobukiBody>::read_config(path).map_err(|e| bad(&e))?;
     if config.world != ROBOT_WORLD {
         return Err(bad(&format!(
