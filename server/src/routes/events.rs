@@ -10,11 +10,11 @@ use axum::extract::{Path, State};
 use axum::response::sse::{Event, KeepAlive, Sse};
 use futures_util::stream::{self, Stream};
 use tokio::sync::broadcast::error::RecvError;
+use tokio::sync::{broadcast, watch};
 
 use crate::error::ApiResult;
 use crate::events::RunEvent;
 use crate::names::checked;
-use crate::run_status::RunStatus;
 use crate::state::AppState;
 
 fn sse(event: &RunEvent) -> Event {
@@ -37,15 +37,28 @@ pub async fn stream(
         step: run.step,
         error: run.error,
     };
-    let done = run.status != RunStatus::Queued && run.status != RunStatus::Running;
-    let shutdown = state.shutdown.clone();
-    // State: (receiver, first event still to send, stream over).
-    let events = stream::unfold(
-        (receiver, Some(first), done, shutdown),
-        |(mut receiver, first, over, mut shutdown)| async move {
+    let events = broadcast_stream(first, receiver, state.shutdown.clone(), sse, ends_stream);
+    Ok(Sse::new(events).keep_alive(KeepAlive::default()))
+}
+
+/// A broadcast channel as Server-Sent Events, the one mechanism of every stream of the API:
+/// `first` (where things stand now), then each event as `to_sse` writes it, and a `lagged`
+/// event with the count when this follower fell behind the channel. It ends after an event
+/// that `ends` accepts (`first` included), when the channel closes, or at shutdown.
+pub fn broadcast_stream<E: Clone + Send + 'static>(
+    first: E,
+    receiver: broadcast::Receiver<E>,
+    shutdown: watch::Receiver<bool>,
+    to_sse: fn(&E) -> Event,
+    ends: fn(&E) -> bool,
+) -> impl Stream<Item = Result<Event, Infallible>> {
+    // State: (receiver, the first event still to send, stream over, shutdown).
+    stream::unfold(
+        (receiver, Some(first), false, shutdown),
+        move |(mut receiver, first, over, mut shutdown)| async move {
             if let Some(first) = first {
-                let event = sse(&first);
-                return Some((Ok(event), (receiver, None, over, shutdown)));
+                let over = ends(&first);
+                return Some((Ok(to_sse(&first)), (receiver, None, over, shutdown)));
             }
             if over || *shutdown.borrow() {
                 return None;
@@ -56,8 +69,8 @@ pub async fn stream(
             };
             match next {
                 Ok(event) => {
-                    let over = ends_stream(&event);
-                    Some((Ok(sse(&event)), (receiver, None, over, shutdown)))
+                    let over = ends(&event);
+                    Some((Ok(to_sse(&event)), (receiver, None, over, shutdown)))
                 }
                 Err(RecvError::Lagged(missed)) => {
                     let event = Event::default()
@@ -68,6 +81,5 @@ pub async fn stream(
                 Err(RecvError::Closed) => None,
             }
         },
-    );
-    Ok(Sse::new(events).keep_alive(KeepAlive::default()))
+    )
 }

@@ -15,15 +15,15 @@ use axum::extract::{FromRequestParts, State};
 use axum::http::request::Parts;
 use axum::http::{StatusCode, header};
 use axum::response::sse::{Event, KeepAlive, Sse};
-use futures_util::stream::{self, Stream};
+use futures_util::stream::Stream;
 use mdrl_robot::control::{RobotPorts, parse_size};
 use serde::Deserialize;
-use tokio::sync::broadcast::error::RecvError;
 
 use crate::error::{ApiError, ApiResult};
 use crate::json_body::{JsonText, parse};
 use crate::names::checked;
 use crate::robot_bridge::{ConnectPlan, RobotEvent, RobotState, resolve_weights};
+use crate::routes::events::broadcast_stream;
 use crate::state::AppState;
 
 /// The depth frame size when a connect request names none (a Kinect's).
@@ -99,32 +99,7 @@ pub async fn events(
 ) -> Sse<impl Stream<Item = Result<Event, Infallible>>> {
     let (now, receiver) = state.robot.subscribe();
     let first = RobotEvent::State(Box::new(now));
-    let shutdown = state.shutdown.clone();
-    let events = stream::unfold(
-        (receiver, Some(first), shutdown),
-        |(mut receiver, first, mut shutdown)| async move {
-            if let Some(first) = first {
-                return Some((Ok(sse(&first)), (receiver, None, shutdown)));
-            }
-            if *shutdown.borrow() {
-                return None;
-            }
-            let next = tokio::select! {
-                next = receiver.recv() => next,
-                _ = shutdown.changed() => return None,
-            };
-            match next {
-                Ok(event) => Some((Ok(sse(&event)), (receiver, None, shutdown))),
-                Err(RecvError::Lagged(missed)) => {
-                    let event = Event::default()
-                        .event("lagged")
-                        .data(serde_json::json!({ "missed": missed }).to_string());
-                    Some((Ok(event), (receiver, None, shutdown)))
-                }
-                Err(RecvError::Closed) => None,
-            }
-        },
-    );
+    let events = broadcast_stream(first, receiver, state.shutdown.clone(), sse, |_| false);
     Sse::new(events).keep_alive(KeepAlive::default())
 }
 
