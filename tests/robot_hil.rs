@@ -438,8 +438,8 @@ fn sigterm_stops_the_base_and_saves_before_letting_go_of_the_port() {
     rig.wire_command(0.0, "a moving command", |speed, _| speed != 0);
     rig.robot.terminate();
     let stopped = rig.robot.wait("stopped", event("stopped"));
-    assert!(rig.robot.wait_exit().success());
-    assert_eq!(stopped["reason"], "interrupted");
+    assert_eq!(stopped["reason"], "interrupted", "{stopped}");
+    assert!(rig.robot.wait_exit().success(), "{stopped}");
     assert_eq!(stopped["checkpoint"], true);
     let commands: Vec<Value> = rig
         .emulator

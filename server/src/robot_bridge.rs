@@ -539,8 +539,10 @@ impl RobotBridge {
     }
 
     fn end(mut connection: Connection) {
-        connection.stop.stop();
+        // The flag before the stop: the stop fails the loop's current step, and the loop must
+        // read that as an interruption, not as a failed link.
         connection.interrupt.store(true, Ordering::SeqCst);
+        connection.stop.stop();
         if let Some(thread) = connection.thread.take() {
             let _ = thread.join();
         }
@@ -550,8 +552,8 @@ impl RobotBridge {
     pub fn begin_shutdown(&self) {
         self.inner.shutting_down.store(true, Ordering::SeqCst);
         if let Slot::Connected(connection) = &*self.slot() {
-            connection.stop.stop();
             connection.interrupt.store(true, Ordering::SeqCst);
+            connection.stop.stop();
         }
     }
 

@@ -66,8 +66,10 @@ pub fn run(args: RobotArgs) -> Result<(), String> {
     {
         let (flag, stop) = (interrupted.clone(), stop.clone());
         ctrlc::set_handler(move || {
-            stop.stop(); // speed 0 on the wire within a tick, whatever the loop is doing
+            // The flag first: the stop makes the loop's current step fail, and the loop must
+            // then see an interruption, not a failure.
             flag.store(true, Ordering::SeqCst);
+            stop.stop(); // speed 0 on the wire within a tick, whatever the loop is doing
         })
         .map_err(|e| format!("cannot watch for Ctrl-C: {e}"))?;
     }
