@@ -9,6 +9,7 @@
 use std::time::Instant;
 
 use burn::module::Module;
+use burn::prelude::Device;
 
 use mdrl_core::{FRAME_LEN, Frame, Rng};
 use mdrl_learn::{Batch, DdpgAgent, DdpgConfig, DqnAgent, DqnConfig, Replay, cpu_device};
@@ -83,6 +84,58 @@ fn time(label: &str, steps: usize, mut f: impl FnMut()) -> f64 {
     ms
 }
 
+/// Each convolution of the DQN (batch 32, n = 8) through burn's conv2d and through the custom
+/// operation of `mdrl_learn::fast_conv`: forward alone, and forward + backward under autodiff
+/// (weight and bias gradients; the input's too for the second and third layers).
+fn conv_layers(steps: usize, device: &Device) {
+    use burn::nn::conv::{Conv2d, Conv2dConfig};
+    use burn::tensor::{Distribution, Tensor};
+    use mdrl_learn::fast_conv::conv2d;
+    let layers = [
+        ("conv1 8→32 8×8/4 on 60×80", [8, 32], 8, 4, [60, 80]),
+        ("conv2 32→64 4×4/2 on 14×19", [32, 64], 4, 2, [14, 19]),
+        ("conv3 64→64 3×3/1 on 6×8", [64, 64], 3, 1, [6, 8]),
+    ];
+    println!(
+        "\nconvolutions, batch 32 ({:>9} / {:>9})",
+        "burn", "fast_conv"
+    );
+    for (label, channels, kernel, stride, [h, w]) in layers {
+        let train = device.clone().autodiff();
+        let layer: Conv2d = Conv2dConfig::new(channels, [kernel, kernel])
+            .with_stride([stride, stride])
+            .init(&train);
+        let plain = layer.valid();
+        let x = Tensor::<4>::random(
+            [32, channels[0], h, w],
+            Distribution::Uniform(0.0, 1.0),
+            device,
+        );
+        let quiet = |f: &mut dyn FnMut()| {
+            for _ in 0..3 {
+                f();
+            }
+            let start = Instant::now();
+            for _ in 0..steps {
+                f();
+            }
+            start.elapsed().as_secs_f64() * 1000.0 / steps as f64
+        };
+        let fwd_burn = quiet(&mut || drop(plain.forward(x.clone()).into_data()));
+        let fwd_fast = quiet(&mut || drop(conv2d(&plain, x.clone()).into_data()));
+        let input_grad = stride != 4; // the first layer's input is the state: no gradient
+        let xt = || {
+            let xt = Tensor::<4>::from_data(x.clone().into_data(), &train);
+            if input_grad { xt.require_grad() } else { xt }
+        };
+        let bwd_burn = quiet(&mut || drop(layer.forward(xt()).sum().backward()));
+        let bwd_fast = quiet(&mut || drop(conv2d(&layer, xt()).sum().backward()));
+        println!(
+            "  {label:<28} forward {fwd_burn:6.2} / {fwd_fast:6.2} ms   forward + backward {bwd_burn:6.2} / {bwd_fast:6.2} ms"
+        );
+    }
+}
+
 fn main() {
     if std::env::args().any(|a| a == "--list") {
         return; // `cargo bench -- --list` (libtest's protocol): nothing to list
@@ -135,6 +188,8 @@ fn main() {
             dqn_memory.sample(&mut rng, 32, &mut batch);
         },
     );
+
+    conv_layers(steps, &device);
 
     // Long-term memory at the paper's size, filled, and what the process holds at its peak.
     let full = replay(8, 50_000);

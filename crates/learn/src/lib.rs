@@ -10,6 +10,7 @@ pub mod checkpoint;
 pub mod container;
 pub mod ddpg;
 pub mod dqn;
+pub mod fast_conv;
 pub mod init;
 #[cfg(feature = "fs")]
 pub mod job;

@@ -5,6 +5,8 @@ use burn::nn::conv::{Conv2d, Conv2dConfig};
 use burn::prelude::*;
 use burn::tensor::activation::relu;
 
+use crate::fast_conv::conv2d;
+
 /// Features out of the trunk for a 60×80 input: 64 channels × 4 × 6.
 pub const TRUNK_FEATURES: usize = 64 * 4 * 6;
 
@@ -43,9 +45,10 @@ impl ConvTrunk {
     /// - input: `[batch, n, 60, 80]`, values in [0, 1]
     /// - output: `[batch, 1536]`
     pub fn forward(&self, input: Tensor<4>) -> Tensor<2> {
-        let x = relu(self.conv1.forward(input)); // [batch, 32, 14, 19]
-        let x = relu(self.conv2.forward(x)); // [batch, 64, 6, 8]
-        let x = relu(self.conv3.forward(x)); // [batch, 64, 4, 6]
+        // Through the custom operation of `fast_conv` (burn's own conv2d off flex).
+        let x = relu(conv2d(&self.conv1, input)); // [batch, 32, 14, 19]
+        let x = relu(conv2d(&self.conv2, x)); // [batch, 64, 6, 8]
+        let x = relu(conv2d(&self.conv3, x)); // [batch, 64, 4, 6]
         let [batch, channels, height, width] = x.dims();
         x.reshape([batch, channels * height * width])
     }
