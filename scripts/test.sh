@@ -42,4 +42,7 @@ step "end to end in headless Chromium: the page, the viewer and the dashboard"
 cargo build -p mdrl
 node tests/e2e/browser.mjs --out "${CARGO_TARGET_DIR:-target}/e2e"
 
+step "the optional wgpu backend compiles (a GPU is not needed to check it)"
+cargo check -p mdrl --features wgpu
+
 step "all checks passed in $(( $(date +%s) - started )) s"

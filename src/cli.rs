@@ -189,11 +189,15 @@ pub struct TrainArgs {
     /// Override the steps between checkpoints.
     #[arg(long, allow_negative_numbers = true, value_parser = clap::value_parser!(u64).range(1..))]
     pub checkpoint_every: Option<u64>,
+    /// Override the config's backend: flex (the default), tch_cpu or tch_cuda (a build with
+    /// `--features tch`), wgpu (`--features wgpu`).
+    #[arg(long, value_parser = parse_backend)]
+    pub backend: Option<mdrl_learn::BackendKind>,
     /// Folder in which the run's directory is made.
     #[arg(long, default_value = "runs")]
     pub out: PathBuf,
     /// Continue the run in this directory from its last checkpoint.
-    #[arg(long, conflicts_with_all = ["preset", "config", "world", "seed", "checkpoint_every"])]
+    #[arg(long, conflicts_with_all = ["preset", "config", "world", "seed", "checkpoint_every", "backend"])]
     pub resume: Option<PathBuf>,
     /// No progress line.
     #[arg(long)]
@@ -231,6 +235,13 @@ fn parse_preset(text: &str) -> Result<String, String> {
             mdrl_learn::PRESETS.join(", ")
         ))
     }
+}
+
+fn parse_backend(text: &str) -> Result<mdrl_learn::BackendKind, String> {
+    let kind = mdrl_learn::BackendKind::from_name(text)
+        .ok_or_else(|| "expected one of flex, tch_cpu, tch_cuda, wgpu".to_string())?;
+    kind.device().map_err(|e| e.message)?;
+    Ok(kind)
 }
 
 #[derive(Debug, clap::Args)]

@@ -424,12 +424,12 @@ impl RobotBridge {
             epsilon: plan.epsilon,
             ..RobotRunOptions::default()
         };
-        let job = start_job(&self.inner.data_dir, &policy, body, &options, &cpu_device()).map_err(
-            |e| match e.field {
-                "data" => ApiError::internal(format!("a run on the robot: {e}")),
-                field => ApiError::bad_field(field, e.message),
-            },
-        )?;
+        let job = start_job(&self.inner.data_dir, &policy, body, &options).map_err(|e| match e
+            .field
+        {
+            "data" => ApiError::internal(format!("a run on the robot: {e}")),
+            field => ApiError::bad_field(field, e.message),
+        })?;
         let run = job
             .dir()
             .path()

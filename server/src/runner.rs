@@ -9,7 +9,7 @@ use std::sync::{Arc, Mutex, RwLock};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
-use mdrl_learn::{Job, JobError, MetricRecord, RunConfig, cpu_device};
+use mdrl_learn::{Job, JobError, MetricRecord, RunConfig};
 use mdrl_sim::{SimBody, SimConfig};
 use serde::Serialize;
 use tokio::sync::broadcast;
@@ -449,7 +449,7 @@ fn train(inner: &Inner, id: &str, stop: &AtomicU8) -> Result<(Ended, u64), JobEr
         SimBody::new(world, SimConfig::default(), config.seed)
             .map_err(|e| JobError::Config(mdrl_core::ConfigError::new("world", e.to_string())))
     };
-    let mut job = Job::resume(&dir, make_body, &cpu_device())?;
+    let mut job = Job::resume(&dir, make_body)?;
     inner.update(id, job.steps(), None);
     inner.set_status(id, RunStatus::Running, None);
     let started = Instant::now();

@@ -102,6 +102,11 @@ async fn bad_run_configs_are_refused_naming_the_field() {
     refused(&app, r#"{"world": "atlantis"}"#, Some("world")).await;
     refused(&app, r#"{"world": "../../etc/passwd"}"#, Some("world")).await;
     refused(&app, r#"{"algorithm": "ppo"}"#, Some("algorithm")).await;
+    refused(&app, r#"{"backend": "cuda"}"#, Some("backend")).await;
+    if !mdrl_learn::BackendKind::Wgpu.is_built() {
+        // A backend this build lacks is a bad field, not a run that fails on its thread.
+        refused(&app, r#"{"backend": "wgpu"}"#, Some("backend")).await;
+    }
     refused(&app, r#"{"preset": "dqn-n9"}"#, Some("preset")).await;
     refused(&app, r#"{"dqn": {"gamma": 1.5}}"#, Some("dqn.gamma")).await;
 

@@ -90,7 +90,7 @@ fn write_model(models: &Path, name: &str, preset: &str) {
     config.memory.replay_capacity = 100;
     let world = mdrl_sim::shipped::world("simple").unwrap().unwrap();
     let body = mdrl_sim::SimBody::new(world, mdrl_sim::SimConfig::default(), 1).unwrap();
-    let job = mdrl_learn::Job::create(&dir, config, body, &mdrl_learn::cpu_device()).unwrap();
+    let job = mdrl_learn::Job::create(&dir, config, body).unwrap();
     std::fs::create_dir_all(models).unwrap();
     std::fs::write(models.join(format!("{name}.mdrl")), job.policy().to_bytes()).unwrap();
     drop(job);

@@ -75,7 +75,7 @@ pub fn run(args: RobotArgs) -> Result<(), String> {
     }
 
     let mut job = match &args.resume {
-        Some(path) => resume_job(path, body, &device).map_err(|e| format!("--{e}"))?,
+        Some(path) => resume_job(path, body).map_err(|e| format!("--{e}"))?,
         None => {
             let options = RobotRunOptions {
                 learn: args.learn,
@@ -84,7 +84,7 @@ pub fn run(args: RobotArgs) -> Result<(), String> {
                 checkpoint_every: args.checkpoint_every,
             };
             let policy = policy.as_ref().expect("clap requires --weights");
-            start_job(&args.data, policy, body, &options, &device).map_err(|e| format!("--{e}"))?
+            start_job(&args.data, policy, body, &options).map_err(|e| format!("--{e}"))?
         }
     };
     if let Some(policy) = &policy

@@ -9,7 +9,7 @@ use std::time::Instant;
 
 use mdrl_core::ConfigError;
 use mdrl_learn::run_dir::{RunDir, files};
-use mdrl_learn::{Job, JobError, MetricRecord, RunConfig, Trainer, cpu_device};
+use mdrl_learn::{Job, JobError, MetricRecord, RunConfig, Trainer};
 use mdrl_sim::{SimBody, SimConfig};
 
 use crate::cli::TrainArgs;
@@ -17,10 +17,9 @@ use crate::world_arg;
 use mdrl_learn::run_name::run_name;
 
 pub fn run(args: TrainArgs) -> Result<(), String> {
-    let device = cpu_device();
     let mut job = match &args.resume {
-        Some(path) => resume(path, args.steps, &device)?,
-        None => start(&args, &device)?,
+        Some(path) => resume(path, args.steps)?,
+        None => start(&args)?,
     };
     let interrupted = Arc::new(AtomicBool::new(false));
     {
@@ -66,7 +65,7 @@ pub fn run(args: TrainArgs) -> Result<(), String> {
 }
 
 /// A new run: its config, world, body and directory.
-fn start(args: &TrainArgs, device: &mdrl_learn::Device) -> Result<Job<SimBody>, String> {
+fn start(args: &TrainArgs) -> Result<Job<SimBody>, String> {
     let mut config = match &args.config {
         Some(path) => read_config(path)?,
         None => {
@@ -91,6 +90,9 @@ fn start(args: &TrainArgs, device: &mdrl_learn::Device) -> Result<Job<SimBody>, 
     if let Some(every) = args.checkpoint_every {
         config.checkpoint_every = every;
     }
+    if let Some(backend) = args.backend {
+        config.backend = backend;
+    }
     let source = if args.config.is_some() {
         "--config"
     } else {
@@ -101,16 +103,12 @@ fn start(args: &TrainArgs, device: &mdrl_learn::Device) -> Result<Job<SimBody>, 
     let body = SimBody::new(world.clone(), SimConfig::default(), config.seed)
         .map_err(|e| e.to_string())?;
     let path = args.out.join(run_name(&config, &world.name));
-    Job::create(&path, config, body, device).map_err(|e| format!("--out: {e}"))
+    Job::create(&path, config, body).map_err(|e| format!("--out: {e}"))
 }
 
 /// A run continued from its directory's checkpoint; metrics after the checkpoint are dropped
 /// so that every step is recorded exactly once.
-fn resume(
-    path: &Path,
-    steps: Option<u64>,
-    device: &mdrl_learn::Device,
-) -> Result<Job<SimBody>, String> {
+fn resume(path: &Path, steps: Option<u64>) -> Result<Job<SimBody>, String> {
     RunDir::open(path).map_err(|e| format!("--resume: {e}"))?;
     let make_body = |config: &RunConfig| {
         let world = world_arg::resolve(&config.world)
@@ -118,7 +116,7 @@ fn resume(
         SimBody::new(world, SimConfig::default(), config.seed)
             .map_err(|e| JobError::Config(ConfigError::new("world", e.to_string())))
     };
-    let mut job = Job::resume(path, make_body, device).map_err(|e| format!("--resume: {e}"))?;
+    let mut job = Job::resume(path, make_body).map_err(|e| format!("--resume: {e}"))?;
     if let Some(steps) = steps {
         job.set_step_budget(steps).map_err(|e| match e {
             JobError::Config(e) => format!("--steps: {}", e.message),

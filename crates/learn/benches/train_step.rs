@@ -1,6 +1,8 @@
 //! Times one training step of each agent (sample a batch from a full replay, forward and
 //! backward of the online networks, target forward, Adam, soft update) and one batch-1 action,
-//! on the flex backend. `cargo bench -p mdrl-learn --bench train_step`; figures in
+//! on each backend asked for in `MDRL_BENCH_BACKENDS` (default `flex`; `tch_cpu`, `tch_cuda`
+//! and `wgpu` in builds with those features), then each convolution through burn's conv2d and
+//! through `fast_conv`. `cargo bench -p mdrl-learn --bench train_step`; figures in
 //! docs/BENCHMARKS.md. `MDRL_BENCH_STEPS` sets the timed steps (default 30).
 //!
 //! When PyTorch is importable (by `MDRL_TORCH_PYTHON`, default `python3`), the same steps are
@@ -12,7 +14,9 @@ use burn::module::Module;
 use burn::prelude::Device;
 
 use mdrl_core::{FRAME_LEN, Frame, Rng};
-use mdrl_learn::{Batch, DdpgAgent, DdpgConfig, DqnAgent, DqnConfig, Replay, cpu_device};
+use mdrl_learn::{
+    BackendKind, Batch, DdpgAgent, DdpgConfig, DqnAgent, DqnConfig, Replay, cpu_device,
+};
 
 fn replay(n: usize, capacity: usize) -> Replay {
     let mut rng = Rng::new(7);
@@ -144,43 +148,59 @@ fn main() {
         .ok()
         .and_then(|s| s.parse().ok())
         .unwrap_or(30);
-    let device = cpu_device();
-    let mut rng = Rng::new(1);
     let threads = std::env::var("RAYON_NUM_THREADS").unwrap_or_else(|_| "default".into());
-    println!("backend flex, RAYON_NUM_THREADS={threads}, {steps} timed steps each");
-
+    println!("RAYON_NUM_THREADS={threads}, {steps} timed steps each");
+    let mut rng = Rng::new(1);
     let n = 8;
     let dqn_memory = replay(n, 2_000);
-    let mut ours: Vec<(&str, f64)> = Vec::new();
-    let mut dqn = DqnAgent::new(DqnConfig::default(), n, &device, &mut rng);
+    let ddpg_memory = replay(1, 2_000);
     let mut batch = Batch::default();
-    let ms = time("DQN train step (batch 32, n = 8)", steps, || {
-        dqn_memory.sample(&mut rng, 32, &mut batch);
-        dqn.learn(&mut batch);
-    });
-    ours.push(("DQN train step (batch 32, n = 8)", ms));
-    let online = dqn.online().valid();
-    let mut target = dqn.target().clone();
-    time("  of which: soft target update (DQN)", steps, || {
-        target = mdrl_learn::soft_update::soft_update(target.clone(), &online, 0.005);
-    });
-    let state = vec![0.5f32; n * FRAME_LEN];
-    let ms = time("DQN act (batch 1, n = 8)", steps * 10, || {
-        std::hint::black_box(dqn.q_values(&state));
-    });
-    ours.push(("DQN act (batch 1, n = 8)", ms));
 
-    let memory = replay(1, 2_000);
-    let mut ddpg = DdpgAgent::new(DdpgConfig::default(), 1, &device, &mut rng);
-    let ms = time("DDPG train step (batch 64, n = 1)", steps, || {
-        memory.sample(&mut rng, 64, &mut batch);
-        ddpg.learn(&mut batch);
-    });
-    ours.push(("DDPG train step (batch 64, n = 1)", ms));
-    let state = vec![0.5f32; FRAME_LEN];
-    time("DDPG act (batch 1, n = 1)", steps * 10, || {
-        std::hint::black_box(ddpg.policy(&state));
-    });
+    // Every backend asked for (`MDRL_BENCH_BACKENDS=flex,tch_cpu,wgpu`) that this build has.
+    let asked = std::env::var("MDRL_BENCH_BACKENDS").unwrap_or_else(|_| "flex".into());
+    let mut ours: Vec<(String, &str, f64)> = Vec::new();
+    for name in asked.split(',') {
+        let Some(kind) = BackendKind::from_name(name.trim()) else {
+            println!("(no backend named {name})");
+            continue;
+        };
+        let device = match kind.device() {
+            Ok(device) => device,
+            Err(e) => {
+                println!("({}: {})", kind.name(), e.message);
+                continue;
+            }
+        };
+        println!("\nbackend {}", kind.name());
+        let mut dqn = DqnAgent::new(DqnConfig::default(), n, &device, &mut rng);
+        let ms = time("DQN train step (batch 32, n = 8)", steps, || {
+            dqn_memory.sample(&mut rng, 32, &mut batch);
+            dqn.learn(&mut batch);
+        });
+        ours.push((kind.name().into(), "DQN train step (batch 32, n = 8)", ms));
+        let online = dqn.online().valid();
+        let mut target = dqn.target().clone();
+        time("  of which: soft target update (DQN)", steps, || {
+            target = mdrl_learn::soft_update::soft_update(target.clone(), &online, 0.005);
+        });
+        let state = vec![0.5f32; n * FRAME_LEN];
+        let ms = time("DQN act (batch 1, n = 8)", steps * 10, || {
+            std::hint::black_box(dqn.q_values(&state));
+        });
+        ours.push((kind.name().into(), "DQN act (batch 1, n = 8)", ms));
+
+        let mut ddpg = DdpgAgent::new(DdpgConfig::default(), 1, &device, &mut rng);
+        let ms = time("DDPG train step (batch 64, n = 1)", steps, || {
+            ddpg_memory.sample(&mut rng, 64, &mut batch);
+            ddpg.learn(&mut batch);
+        });
+        ours.push((kind.name().into(), "DDPG train step (batch 64, n = 1)", ms));
+        let state = vec![0.5f32; FRAME_LEN];
+        time("DDPG act (batch 1, n = 1)", steps * 10, || {
+            std::hint::black_box(ddpg.policy(&state));
+        });
+    }
+    println!();
     time(
         "replay sample (batch 32, n = 8, into f32)",
         steps * 10,
@@ -189,7 +209,7 @@ fn main() {
         },
     );
 
-    conv_layers(steps, &device);
+    conv_layers(steps, &cpu_device());
 
     // Long-term memory at the paper's size, filled, and what the process holds at its peak.
     let full = replay(8, 50_000);
@@ -203,10 +223,10 @@ fn main() {
 
     if let Some(reference) = pytorch_reference(steps) {
         println!("\nPyTorch reference on the CPU, same session:");
-        for (label, ms) in &ours {
+        for (backend, label, ms) in &ours {
             if let Some((_, torch_ms)) = reference.iter().find(|(l, _)| l == label) {
                 println!(
-                    "{label:<48} {torch_ms:8.2} ms   flex / PyTorch = {:.2}",
+                    "{label:<48} {torch_ms:8.2} ms   {backend} / PyTorch = {:.2}",
                     ms / torch_ms
                 );
             }

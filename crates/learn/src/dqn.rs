@@ -44,6 +44,11 @@ pub struct DqnConfig {
     pub epsilon_anneal_steps: u64,
     /// The TD loss (mse, as in the paper, or huber).
     pub loss: TdLoss,
+    /// Double DQN targets (van Hasselt et al. 2016): the online network picks the next action
+    /// and the target network values it, instead of the target's own max. The max of noisy
+    /// estimates overrates actions, and here two of the three actions turn, so plain targets
+    /// overrate turning. Off in the paper's presets; one more forward pass per update.
+    pub double: bool,
 }
 
 impl Default for DqnConfig {
@@ -57,6 +62,7 @@ impl Default for DqnConfig {
             epsilon_end: 0.1,
             epsilon_anneal_steps: 50_000,
             loss: TdLoss::Mse,
+            double: false,
         }
     }
 }
@@ -180,7 +186,13 @@ impl DqnAgent {
         );
 
         // y = r + γ max_a Q′(s′, a): no terminal states, learning never resets (section 3.2).
-        let next_q = self.target.forward(next_states).max_dim(1); // [batch, 1]
+        // Double DQN: y = r + γ Q′(s′, argmax_a Q(s′, a)).
+        let next_q = if self.config.double {
+            let best = self.online.valid().forward(next_states.clone()).argmax(1); // [batch, 1]
+            self.target.forward(next_states).gather(1, best)
+        } else {
+            self.target.forward(next_states).max_dim(1) // [batch, 1]
+        };
         let targets = (rewards + next_q.mul_scalar(self.config.gamma)).autodiff();
         let q_taken = self.online.forward(states).gather(1, actions); // [batch, 1]
         let loss = match self.config.loss {

@@ -14,7 +14,7 @@ use mdrl_core::{Body, BodyError, ConfigError};
 use crate::checkpoint::CheckpointError;
 use crate::run_dir::{RunDir, files};
 use crate::weights::{Policy, WEIGHTS_FORMAT, WeightsHeader};
-use crate::{Device, RunConfig, StepReport, TrainError, Trainer};
+use crate::{RunConfig, StepReport, TrainError, Trainer};
 
 /// Why a job could not go on.
 #[derive(Debug)]
@@ -62,14 +62,11 @@ pub struct Job<B: Body> {
 }
 
 impl<B: Body> Job<B> {
-    /// A new run in a new directory at `path`, with its config saved as `config.json`.
-    pub fn create(
-        path: &Path,
-        config: RunConfig,
-        body: B,
-        device: &Device,
-    ) -> Result<Self, JobError> {
+    /// A new run in a new directory at `path`, with its config saved as `config.json`. It
+    /// trains on the config's backend.
+    pub fn create(path: &Path, config: RunConfig, body: B) -> Result<Self, JobError> {
         config.validate().map_err(JobError::Config)?;
+        let device = &config.backend.device().map_err(JobError::Config)?;
         let dir = RunDir::create(path).map_err(io(format!("creating {}", path.display())))?;
         let text = serde_json::to_vec_pretty(&config).expect("a config serialises");
         dir.write(files::CONFIG, &text)
@@ -84,9 +81,9 @@ impl<B: Body> Job<B> {
     pub fn resume(
         path: &Path,
         make_body: impl FnOnce(&RunConfig) -> Result<B, JobError>,
-        device: &Device,
     ) -> Result<Self, JobError> {
         let config = Self::read_config(path)?;
+        let device = &config.backend.device().map_err(JobError::Config)?;
         let dir = RunDir::existing(path).map_err(io("opening the run directory"))?;
         let body = make_body(&config)?;
         let trainer = if dir.file(files::CHECKPOINT).is_file() {

@@ -2,6 +2,7 @@
 //! backend (CleanRL's `Args` is the model: nothing hidden in code). It is saved as
 //! `config.json` in the run directory and returned by the API with the run.
 
+use burn::prelude::Device;
 use mdrl_core::{ActionConfig, ConfigError, FusionConfig, MemoryConfig, RewardConfig};
 use serde::{Deserialize, Serialize};
 
@@ -22,8 +23,70 @@ pub enum Algorithm {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum BackendKind {
-    /// burn's pure-Rust CPU backend (the fastest CPU backend here; see docs/DECISIONS.md).
+    /// burn's pure-Rust CPU backend (the fastest CPU backend here; see docs/DECISIONS.md), with
+    /// the custom convolutions of `fast_conv`. The default; every build has it.
     Flex,
+    /// libtorch on the CPU, through burn-tch: builds with the `tch` feature and an installed
+    /// PyTorch 2.9.0 (`LIBTORCH_USE_PYTORCH=1`).
+    TchCpu,
+    /// libtorch on the first CUDA GPU (the `tch` feature, PyTorch with CUDA).
+    TchCuda,
+    /// burn's wgpu backend on the default GPU adapter (Vulkan, Metal, DX12): builds with the
+    /// `wgpu` feature.
+    Wgpu,
+}
+
+impl BackendKind {
+    /// The name in run configs and on the command line (`flex`, `tch_cpu`, `tch_cuda`, `wgpu`).
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Flex => "flex",
+            Self::TchCpu => "tch_cpu",
+            Self::TchCuda => "tch_cuda",
+            Self::Wgpu => "wgpu",
+        }
+    }
+
+    /// The backend named `name`.
+    pub fn from_name(name: &str) -> Option<Self> {
+        [Self::Flex, Self::TchCpu, Self::TchCuda, Self::Wgpu]
+            .into_iter()
+            .find(|kind| kind.name() == name)
+    }
+
+    /// Whether this build can run the backend (the `tch` and `wgpu` features).
+    pub fn is_built(self) -> bool {
+        match self {
+            Self::Flex => true,
+            Self::TchCpu | Self::TchCuda => cfg!(feature = "tch"),
+            Self::Wgpu => cfg!(feature = "wgpu"),
+        }
+    }
+
+    /// The device the networks train on (without autodiff), or why this build has none.
+    pub fn device(self) -> Result<Device, ConfigError> {
+        match self {
+            Self::Flex => Ok(Device::flex()),
+            #[cfg(feature = "tch")]
+            #[allow(deprecated)]
+            // burn-tch is deprecated upstream; it is what runs libtorch
+            Self::TchCpu => Ok(Device::libtorch()),
+            #[cfg(feature = "tch")]
+            #[allow(deprecated)]
+            Self::TchCuda => Ok(Device::libtorch_cuda(0usize)),
+            #[cfg(feature = "wgpu")]
+            Self::Wgpu => Ok(Device::wgpu(burn::tensor::DeviceKind::DefaultDevice)),
+            #[allow(unreachable_patterns)] // every backend is reachable with all features on
+            _ => Err(ConfigError::new(
+                "backend",
+                format!(
+                    "this build has no {} backend: build with `--features {}`",
+                    self.name(),
+                    if self == Self::Wgpu { "wgpu" } else { "tch" }
+                ),
+            )),
+        }
+    }
 }
 
 /// Everything a training run needs.
@@ -125,6 +188,7 @@ impl RunConfig {
         if self.steps == 0 {
             return Err(ConfigError::new("steps", "must be at least 1"));
         }
+        self.backend.device()?;
         self.memory.validate().map_err(|e| e.within("memory"))?;
         if self.train_every == 0 {
             return Err(ConfigError::new("train_every", "must be at least 1"));
@@ -206,6 +270,33 @@ fn lay_over(base: &mut serde_json::Value, top: serde_json::Value) {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn backends_are_named_as_in_configs_and_missing_ones_are_refused_by_field() {
+        for kind in [
+            BackendKind::Flex,
+            BackendKind::TchCpu,
+            BackendKind::TchCuda,
+            BackendKind::Wgpu,
+        ] {
+            assert_eq!(BackendKind::from_name(kind.name()), Some(kind));
+            let json = serde_json::to_string(&kind).unwrap();
+            assert_eq!(
+                json,
+                format!("\"{}\"", kind.name()),
+                "serde uses the same name"
+            );
+            assert_eq!(kind.device().is_ok(), kind.is_built());
+        }
+        assert_eq!(BackendKind::from_name("cuda"), None);
+        let mut config = RunConfig::preset("dqn-n8").unwrap();
+        config.backend = BackendKind::Wgpu;
+        if !BackendKind::Wgpu.is_built() {
+            let e = config.validate().unwrap_err();
+            assert_eq!(e.field, "backend");
+            assert!(e.message.contains("--features wgpu"), "{}", e.message);
+        }
+    }
 
     #[test]
     fn presets_follow_the_paper() {

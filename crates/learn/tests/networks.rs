@@ -159,3 +159,68 @@ fn a_ddpg_update_changes_both_actor_and_critic() {
     );
     assert_ne!(parameters(agent.critic()), critic_before);
 }
+
+/// The TD loss an update reports, worked out by hand from the networks' Q values before it.
+fn expected_loss(agent: &DqnAgent, batch: &Batch, n: usize, double: bool) -> f32 {
+    let device = cpu_device();
+    let per_state = n * FRAME_LEN;
+    let gamma = agent.config().gamma;
+    (0..batch.size)
+        .map(|b| {
+            let state = &batch.states[b * per_state..(b + 1) * per_state];
+            let next = &batch.next_states[b * per_state..(b + 1) * per_state];
+            let target_q = mdrl_learn::dqn::q_values(agent.target(), next, n, &device);
+            let next_value = if double {
+                target_q[mdrl_learn::dqn::greedy(agent.q_values(next)).index()]
+            } else {
+                target_q.into_iter().fold(f32::MIN, f32::max)
+            };
+            let y = batch.rewards[b] + gamma * next_value;
+            let q = agent.q_values(state)[batch.actions[b][0] as usize];
+            (q - y).powi(2)
+        })
+        .sum::<f32>()
+        / batch.size as f32
+}
+
+#[test]
+fn double_dqn_values_the_online_networks_choice_with_the_target_network() {
+    let device = cpu_device();
+    let n = 1;
+    let mut rng = Rng::new(9);
+    let mut values = |len: usize| (0..len).map(|_| rng.next_f32()).collect::<Vec<f32>>();
+    let batch = Batch {
+        states: values(8 * FRAME_LEN),
+        next_states: values(8 * FRAME_LEN),
+        actions: (0..8).map(|i| [(i % 3) as f32, 0.0]).collect(),
+        rewards: values(8),
+        size: 8,
+    };
+    for double in [false, true] {
+        let config = DqnConfig {
+            batch_size: 8,
+            learning_rate: 1e-2,
+            double,
+            ..DqnConfig::default()
+        };
+        let mut agent = DqnAgent::new(config, n, &device, &mut Rng::new(2));
+        // A few updates move the online network away from its (slowly following) target, so
+        // the two kinds of target differ.
+        for _ in 0..5 {
+            agent.learn(&mut batch.clone());
+        }
+        let (mine, other) = (
+            expected_loss(&agent, &batch, n, double),
+            expected_loss(&agent, &batch, n, !double),
+        );
+        assert!(
+            (mine - other).abs() > 1e-4,
+            "the test batch tells them apart"
+        );
+        let reported = agent.learn(&mut batch.clone());
+        assert!(
+            (reported - mine).abs() < 1e-3 * mine.max(1.0),
+            "double = {double}: loss {reported}, expected {mine} (the other target gives {other})"
+        );
+    }
+}

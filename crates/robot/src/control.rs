@@ -17,7 +17,7 @@ use std::time::{Duration, Instant};
 use mdrl_core::ConfigError;
 use mdrl_learn::run_dir::RunDir;
 use mdrl_learn::run_name::run_name;
-use mdrl_learn::{Algorithm, Device, Job, JobError, Policy, RunConfig, StepReport};
+use mdrl_learn::{Algorithm, Job, JobError, Policy, RunConfig, StepReport};
 
 use crate::battery::{BatteryEvent, BatteryGuard, BatteryPolicy};
 use crate::body::{KobukiBody, KobukiBodyConfig, StopHandle};
@@ -205,11 +205,10 @@ pub fn start_job(
     policy: &Policy,
     body: KobukiBody,
     options: &RobotRunOptions,
-    device: &Device,
 ) -> Result<Job<KobukiBody>, RunError> {
     let config = robot_run_config(policy, options)?;
     let path = data_dir.join("robot").join(run_name(&config, ROBOT_WORLD));
-    let mut job = Job::create(&path, config, body, device).map_err(|e| run_error("data")(&e))?;
+    let mut job = Job::create(&path, config, body).map_err(|e| run_error("data")(&e))?;
     job.trainer_mut()
         .agent_mut()
         .load_policy(policy)
@@ -219,11 +218,7 @@ pub fn start_job(
 }
 
 /// A run on the robot continued from its checkpoint (after a stop or a crash).
-pub fn resume_job(
-    path: &Path,
-    body: KobukiBody,
-    device: &Device,
-) -> Result<Job<KobukiBody>, RunError> {
+pub fn resume_job(path: &Path, body: KobukiBody) -> Result<Job<KobukiBody>, RunError> {
     let bad = run_error("resume");
     // Fails when the directory has no checkpoint, naming it.
     RunDir::open(path).map_err(|e| bad(&e))?;
@@ -236,14 +231,10 @@ pub fn resume_job(
         )));
     }
     let mut body = Some(body);
-    Job::resume(
-        path,
-        |_| {
-            body.take()
-                .ok_or_else(|| JobError::Config(ConfigError::new("body", "made once")))
-        },
-        device,
-    )
+    Job::resume(path, |_| {
+        body.take()
+            .ok_or_else(|| JobError::Config(ConfigError::new("body", "made once")))
+    })
     .map_err(|e| bad(&e))
 }
 
