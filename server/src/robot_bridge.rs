@@ -18,7 +18,6 @@ use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
 use axum::http::StatusCode;
-use mdrl_learn::run_dir::files;
 use mdrl_learn::{Algorithm, Job, Policy, StepReport, cpu_device};
 use mdrl_robot::control::{
     ControlLoop, RobotPorts, RobotRunOptions, Supervisor, open_body, start_job,
@@ -240,7 +239,7 @@ pub fn resolve_weights(
                 ),
             ));
         }
-        let path = runner.store().dir(name).join(files::WEIGHTS);
+        let path = runner.store().weights(name);
         if path.is_file() {
             return Ok(path);
         }

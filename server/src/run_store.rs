@@ -50,6 +50,11 @@ impl RunStore {
         self.root.join(id)
     }
 
+    /// The latest inference weights of run `id` (`weights.mdrl`, written at each checkpoint).
+    pub fn weights(&self, id: &str) -> PathBuf {
+        self.dir(id).join(mdrl_learn::run_dir::files::WEIGHTS)
+    }
+
     /// A fresh id for a run of `config` in `world`: the CLI's run name, with `-2`, `-3`, ...
     /// when a run of the same name exists.
     pub fn new_id(&self, config: &RunConfig, world: &World) -> String {

@@ -3,7 +3,6 @@
 
 use axum::Json;
 use axum::extract::State;
-use mdrl_learn::run_dir::files;
 use mdrl_learn::{Policy, WeightsHeader};
 use serde::Serialize;
 
@@ -57,7 +56,7 @@ pub async fn list(State(state): State<AppState>) -> ApiResult<Json<Vec<Model>>> 
             }
         }
         for run in runs.iter().filter(|r| r.status == RunStatus::Finished) {
-            let path = store.dir(&run.id).join(files::WEIGHTS);
+            let path = store.weights(&run.id);
             let Ok(bytes) = std::fs::read(&path) else {
                 continue;
             };

@@ -4,7 +4,6 @@
 use axum::extract::{Path, State};
 use axum::http::header;
 use axum::response::{IntoResponse, Response};
-use mdrl_learn::run_dir::files;
 
 use crate::error::{ApiError, ApiResult};
 use crate::names::checked;
@@ -14,7 +13,7 @@ use crate::state::AppState;
 pub async fn get(State(state): State<AppState>, Path(id): Path<String>) -> ApiResult<Response> {
     let id = checked("id", &id)?.to_string();
     state.runner.get(&id)?;
-    let path = state.runner.store().dir(&id).join(files::WEIGHTS);
+    let path = state.runner.store().weights(&id);
     let bytes = match tokio::fs::read(&path).await {
         Ok(bytes) => bytes,
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
