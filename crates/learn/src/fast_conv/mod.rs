@@ -3,7 +3,7 @@
 //! (wgpu, libtorch) the layer runs burn's own `conv2d`, which is already fast there.
 //!
 //! It goes through burn's backend-extension mechanism: [`FastConv`] is implemented for `Flex`
-//! and, with its backward pass written by hand, for `Autodiff<B>` ([`autodiff`]). The layer's
+//! and, with its backward pass written by hand, for `Autodiff<B>` (`fast_conv/autodiff.rs`). The layer's
 //! parameters stay burn's `Conv2d` module, so records and weights files do not change.
 
 mod autodiff;
