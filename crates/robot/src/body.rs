@@ -105,6 +105,12 @@ impl StopHandle {
         drop(state);
         self.0.changed.notify_all();
     }
+
+    /// Whether [`Self::stop`] was called (or the body was dropped): a step that fails after it
+    /// failed because of it.
+    pub fn is_stopped(&self) -> bool {
+        self.0.lock().halted
+    }
 }
 
 struct Shared {

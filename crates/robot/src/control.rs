@@ -376,7 +376,11 @@ impl ControlLoop {
             }
             let report = match self.job.step(self.started.elapsed().as_secs_f64()) {
                 Ok(report) => report,
-                Err(_) if supervisor.interrupted() => return Ok(Ended::Interrupted),
+                // A stop from another thread (a signal, the server) fails the step it lands
+                // in; that is an interruption, whichever of flag and stop was set first.
+                Err(_) if supervisor.interrupted() || self.stop.is_stopped() => {
+                    return Ok(Ended::Interrupted);
+                }
                 Err(e) => return Err(e.to_string()),
             };
             supervisor.stepped(&self.job, &report);

@@ -295,8 +295,10 @@ fn a_stop_handle_halts_driving() {
     let mut rig = Rig::new();
     rig.body().drive(Twist::new(0.3, 0.0)).unwrap();
     let handle = rig.body().stop_handle();
+    assert!(!handle.is_stopped());
     let t = Instant::now();
     handle.stop();
+    assert!(handle.is_stopped());
     let stopped = rig.wait_command(t, |c| c == BaseControl::STOP);
     assert!(stopped - t < Duration::from_millis(100));
     let err = rig.body().drive(Twist::new(0.3, 0.0)).unwrap_err();
