@@ -13,7 +13,7 @@
 
 mod common;
 
-use common::{TempDir, agent, get_json, post_json};
+use common::{TempDir, agent, get_json, listening_url, post_json, wait_exit};
 use std::io::{BufRead, BufReader};
 use std::path::Path;
 use std::process::{Child, ChildStdout, Command, Stdio};
@@ -126,15 +126,7 @@ impl Server {
         let mut stdout = BufReader::new(child.stdout.take().unwrap());
         let mut line = String::new();
         stdout.read_line(&mut line).unwrap();
-        let url = line
-            .split("listening on ")
-            .nth(1)
-            .unwrap_or_else(|| panic!("no address in {line:?}"))
-            .split_whitespace()
-            .next()
-            .unwrap()
-            .trim_end_matches('/')
-            .to_string();
+        let url = listening_url(&line);
         Self { child, url, stdout }
     }
 
@@ -148,15 +140,7 @@ impl Server {
         let _ = Command::new("kill")
             .args(["-TERM", &self.child.id().to_string()])
             .status();
-        let deadline = Instant::now() + DEADLINE;
-        loop {
-            if let Some(status) = self.child.try_wait().unwrap() {
-                return status;
-            }
-            assert!(Instant::now() < deadline, "the server never exited");
-            // Polling a child's exit has no event to wait on; this only paces the poll.
-            std::thread::sleep(Duration::from_millis(20));
-        }
+        wait_exit(&mut self.child, DEADLINE)
     }
 }
 

@@ -7,7 +7,7 @@
 
 mod common;
 
-use common::{TempDir, agent, get_json, post_json};
+use common::{TempDir, agent, get_json, listening_url, post_json};
 use std::io::{BufRead, BufReader};
 use std::path::Path;
 use std::process::{Child, Command, Stdio};
@@ -35,15 +35,7 @@ impl Server {
         BufReader::new(child.stdout.take().unwrap())
             .read_line(&mut line)
             .unwrap();
-        let url = line
-            .split("listening on ")
-            .nth(1)
-            .unwrap_or_else(|| panic!("no address in {line:?}"))
-            .split_whitespace()
-            .next()
-            .unwrap()
-            .trim_end_matches('/')
-            .to_string();
+        let url = listening_url(&line);
         Self { child, url }
     }
 }

@@ -56,7 +56,12 @@ impl RunEvent {
                 status,
                 step,
                 error,
-            } => serde_json::json!({ "status": status, "step": step, "error": error }).to_string(),
+            } => status_data(status, *step, error.as_deref()),
         }
     }
+}
+
+/// The data of a `status` event, the same for runs and for the robot.
+pub fn status_data(status: impl serde::Serialize, step: u64, error: Option<&str>) -> String {
+    serde_json::json!({ "status": status, "step": step, "error": error }).to_string()
 }

@@ -198,7 +198,7 @@ impl RobotEvent {
                 status,
                 step,
                 error,
-            } => serde_json::json!({ "status": status, "step": step, "error": error }).to_string(),
+            } => crate::events::status_data(status, *step, error.as_deref()),
             Self::Policy { weights, step } => {
                 serde_json::json!({ "weights": weights, "step": step }).to_string()
             }
@@ -538,8 +538,8 @@ impl RobotBridge {
     }
 
     fn end(mut connection: Connection) {
-        // The flag before the stop: the stop fails the loop's current step, and the loop must
-        // read that as an interruption, not as a failed link.
+        // The stop fails the loop's current step, which the loop reads as an interruption;
+        // the flag ends it between steps.
         connection.interrupt.store(true, Ordering::SeqCst);
         connection.stop.stop();
         if let Some(thread) = connection.thread.take() {

@@ -66,8 +66,8 @@ pub fn run(args: RobotArgs) -> Result<(), String> {
     {
         let (flag, stop) = (interrupted.clone(), stop.clone());
         ctrlc::set_handler(move || {
-            // The flag first: the stop makes the loop's current step fail, and the loop must
-            // then see an interruption, not a failure.
+            // The stop fails the loop's current step; the loop reads that as an interruption
+            // (`StopHandle::is_stopped`), and the flag ends it between steps.
             flag.store(true, Ordering::SeqCst);
             stop.stop(); // speed 0 on the wire within a tick, whatever the loop is doing
         })

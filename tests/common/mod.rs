@@ -1,8 +1,11 @@
-//! What the end-to-end tests share: a temporary folder removed when dropped, and a small
-//! blocking HTTP client for talking to `mdrl serve` (status codes are answers, not errors).
+//! What the end-to-end tests share: a temporary folder removed when dropped, a small
+//! blocking HTTP client for talking to `mdrl serve` (status codes are answers, not errors), and
+//! the handling of child processes (the address `mdrl serve` prints, waiting for an exit).
 #![allow(dead_code)]
 
 use std::path::PathBuf;
+use std::process::{Child, ExitStatus};
+use std::time::{Duration, Instant};
 
 use serde_json::Value;
 
@@ -50,4 +53,29 @@ pub fn post_json(url: &str, body: &str) -> (u16, Value) {
     let status = response.status().as_u16();
     let text = response.body_mut().read_to_string().unwrap();
     (status, serde_json::from_str(&text).unwrap_or(Value::Null))
+}
+
+/// The base URL in the first line `mdrl serve` prints (`... listening on http://127.0.0.1:PORT/`).
+pub fn listening_url(line: &str) -> String {
+    line.split("listening on ")
+        .nth(1)
+        .unwrap_or_else(|| panic!("no address in {line:?}"))
+        .split_whitespace()
+        .next()
+        .unwrap()
+        .trim_end_matches('/')
+        .to_string()
+}
+
+/// Waits for `child` to exit; a child that is still running after `deadline` fails the test.
+pub fn wait_exit(child: &mut Child, deadline: Duration) -> ExitStatus {
+    let end = Instant::now() + deadline;
+    loop {
+        if let Some(status) = child.try_wait().unwrap() {
+            return status;
+        }
+        assert!(Instant::now() < end, "the process never exited");
+        // Polling a child's exit has no event to wait on; this only paces the poll.
+        std::thread::sleep(Duration::from_millis(20));
+    }
 }

@@ -187,24 +187,26 @@ fn rows_by_filter(shape: &ConvShape, out_grad: &[f32]) -> Scratch {
     by_row
 }
 
+/// Where, in one sample of the input, each kernel-row run of patch `p` starts: one offset per
+/// (channel, ky), in patch order; each run is `kernel_w` contiguous values.
+fn patch_runs(shape: &ConvShape, p: usize) -> impl Iterator<Item = usize> + '_ {
+    let (oy, ox) = (p / shape.out_w(), p % shape.out_w());
+    let (s, plane) = (shape.stride, shape.in_h * shape.in_w);
+    (0..shape.in_channels).flat_map(move |c| {
+        (0..shape.kernel_h).map(move |ky| c * plane + (oy * s + ky) * shape.in_w + ox * s)
+    })
+}
+
 /// Every patch of the input as a row of `cols` (`[rows, patch]`); the kernel's rows are copied
 /// as contiguous runs.
 fn im2col(shape: &ConvShape, x: &[f32], cols: &mut [f32]) {
-    let (out_w, patch, s) = (shape.out_w(), shape.patch(), shape.stride);
-    let (kh, kw, plane) = (shape.kernel_h, shape.kernel_w, shape.in_h * shape.in_w);
-    let per_sample = shape.in_channels * plane;
+    let (patch, kw) = (shape.patch(), shape.kernel_w);
+    let per_sample = shape.in_channels * shape.in_h * shape.in_w;
     for_each_sample(cols, shape.positions() * patch, |b, sample_cols| {
         let sample = &x[b * per_sample..(b + 1) * per_sample];
         for (p, row) in sample_cols.chunks_exact_mut(patch).enumerate() {
-            let (oy, ox) = (p / out_w, p % out_w);
-            let mut dst = row.chunks_exact_mut(kw);
-            for c in 0..shape.in_channels {
-                for ky in 0..kh {
-                    let start = c * plane + (oy * s + ky) * shape.in_w + ox * s;
-                    dst.next()
-                        .expect("patch rows")
-                        .copy_from_slice(&sample[start..start + kw]);
-                }
+            for (dst, start) in row.chunks_exact_mut(kw).zip(patch_runs(shape, p)) {
+                dst.copy_from_slice(&sample[start..start + kw]);
             }
         }
     });
@@ -212,26 +214,22 @@ fn im2col(shape: &ConvShape, x: &[f32], cols: &mut [f32]) {
 
 /// The inverse of [`im2col`]: each patch value is added back where it came from.
 fn col2im(shape: &ConvShape, cols: &[f32], x: &mut [f32]) {
-    let (out_w, patch, s) = (shape.out_w(), shape.patch(), shape.stride);
-    let (kh, kw, plane) = (shape.kernel_h, shape.kernel_w, shape.in_h * shape.in_w);
-    let positions = shape.positions();
-    for_each_sample(x, shape.in_channels * plane, |b, sample| {
-        sample.fill(0.0);
-        let sample_cols = &cols[b * positions * patch..(b + 1) * positions * patch];
-        for (p, row) in sample_cols.chunks_exact(patch).enumerate() {
-            let (oy, ox) = (p / out_w, p % out_w);
-            let mut src = row.chunks_exact(kw);
-            for c in 0..shape.in_channels {
-                for ky in 0..kh {
-                    let start = c * plane + (oy * s + ky) * shape.in_w + ox * s;
-                    let run = src.next().expect("patch rows");
+    let (patch, kw, positions) = (shape.patch(), shape.kernel_w, shape.positions());
+    for_each_sample(
+        x,
+        shape.in_channels * shape.in_h * shape.in_w,
+        |b, sample| {
+            sample.fill(0.0);
+            let sample_cols = &cols[b * positions * patch..(b + 1) * positions * patch];
+            for (p, row) in sample_cols.chunks_exact(patch).enumerate() {
+                for (run, start) in row.chunks_exact(kw).zip(patch_runs(shape, p)) {
                     for (dst, v) in sample[start..start + kw].iter_mut().zip(run) {
                         *dst += v;
                     }
                 }
             }
-        }
-    });
+        },
+    );
 }
 
 /// A work buffer from a per-thread pool, given back when dropped. The patch matrix of the first
