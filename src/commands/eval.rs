@@ -3,7 +3,7 @@
 
 use std::time::Instant;
 
-use mdrl_learn::{Algorithm, Policy, RunConfig, Trainer, cpu_device};
+use mdrl_learn::{Algorithm, Policy, Trainer, cpu_device};
 use mdrl_sim::{SimBody, SimConfig};
 
 use crate::cli::EvalArgs;
@@ -17,15 +17,10 @@ pub fn run(args: EvalArgs) -> Result<(), String> {
         .map_err(|e| format!("--weights {}: {e}", args.weights.display()))?;
     let world = world_arg::resolve(&args.world)?;
 
-    let preset = match policy.header.algorithm {
-        Algorithm::Dqn => "dqn-n8",
-        Algorithm::Ddpg => "ddpg",
-    };
-    let mut config = RunConfig::preset(preset).expect("a preset");
+    let mut config = policy.run_config();
     config.world = world.name.clone();
     config.steps = args.steps;
     config.seed = args.seed;
-    config.memory.stack_frames = policy.stack_frames();
     // One metrics window over the whole evaluation; learning, if asked, starts once a batch fits.
     config.metrics_window = args.steps;
     config.learning_starts = config.batch_size() as u64;
@@ -69,7 +64,10 @@ pub fn run(args: EvalArgs) -> Result<(), String> {
     println!(
         "weights {} ({}, n = {}, trained {} steps in {}) in {}, {} steps, {mode}, exploration {exploration}",
         args.weights.display(),
-        preset.split('-').next().unwrap_or(preset),
+        match policy.header.algorithm {
+            Algorithm::Dqn => "dqn",
+            Algorithm::Ddpg => "ddpg",
+        },
         policy.stack_frames(),
         policy.header.trained_steps,
         policy.header.world,

@@ -4,7 +4,7 @@
 //! step and the metrics windows so far.
 
 use mdrl_core::{Action, Body, DiscreteAction, Pose};
-use mdrl_learn::{Algorithm, MetricRecord, Policy, PolicyOutputs, RunConfig, StepReport, Trainer};
+use mdrl_learn::{MetricRecord, Policy, PolicyOutputs, StepReport, Trainer};
 use mdrl_sim::{SimBody, SimConfig, World};
 use wasm_bindgen::prelude::*;
 use web_sys::CanvasRenderingContext2d;
@@ -92,15 +92,10 @@ impl Viewer {
 /// The acting-only trainer for `policy` in `world`: the preset of the policy's algorithm with
 /// its n, learning off, a tiny replay, the policy's weights loaded.
 fn trainer_for(world: &World, policy: &Policy, seed: u64) -> Result<Trainer<SimBody>, String> {
-    let preset = match policy.header.algorithm {
-        Algorithm::Dqn => "dqn-n8",
-        Algorithm::Ddpg => "ddpg",
-    };
-    let mut config = RunConfig::preset(preset).expect("a preset");
+    let mut config = policy.run_config();
     config.world = world.name.clone();
     config.seed = seed;
     config.steps = u64::MAX;
-    config.memory.stack_frames = policy.stack_frames();
     config.memory.replay_capacity = VIEWER_REPLAY;
     let body =
         SimBody::new(world.clone(), SimConfig::default(), seed).map_err(|e| e.to_string())?;

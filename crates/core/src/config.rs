@@ -213,6 +213,10 @@ pub struct FusionConfig {
     /// Widths in columns of the left, centre and right bands (27 | 26 | 27, decided); they
     /// must add up to 80.
     pub band_columns: [usize; 3],
+    /// Also write a pressed bumper into its band, as a range of 0 (our extension, off in the
+    /// paper's presets; docs/DECISIONS.md). A contact at the body's side blocks Forward while
+    /// the image looks open; with this on, the state shows it.
+    pub bumpers: bool,
 }
 
 impl Default for FusionConfig {
@@ -220,6 +224,7 @@ impl Default for FusionConfig {
         Self {
             threshold_m: 0.5,
             band_columns: [27, 26, 27],
+            bumpers: false,
         }
     }
 }

@@ -4,6 +4,9 @@
 //! sensor covers one column band of the image; when it reads under the threshold, its whole
 //! band takes that reading. Nothing else is touched: no filtering, no normalisation beyond the
 //! byte encoding.
+//!
+//! Our one extension, off unless [`FusionConfig::bumpers`] is set: a pressed bumper is a range
+//! of 0 on its side, so it replaces its band the same way.
 
 use crate::config::FusionConfig;
 use crate::frame::{FRAME_HEIGHT, FRAME_WIDTH, Frame, encode_depth};
@@ -32,7 +35,12 @@ pub fn fuse_into(sensors: &RawSensors, config: &FusionConfig, frame: &mut Frame)
     let mut band_start = 0;
     for (band, &width) in config.band_columns.iter().enumerate() {
         let range = sensors.ranges[band];
-        if range < config.threshold_m {
+        let written = if config.bumpers && sensors.bumpers[band] {
+            Some(0.0)
+        } else {
+            (range < config.threshold_m).then_some(range)
+        };
+        if let Some(range) = written {
             let value = encode_depth(range);
             for row in pixels.chunks_exact_mut(FRAME_WIDTH) {
                 row[band_start..band_start + width].fill(value);
@@ -58,6 +66,7 @@ mod tests {
         let sensors = RawSensors {
             depth: gradient_depth(),
             ranges: [1.0, 0.5, 2.0],
+            bumpers: [false; 3],
         };
         let frame = fuse(&sensors, &FusionConfig::default());
         for (i, &depth) in sensors.depth.iter().enumerate() {
@@ -78,6 +87,7 @@ mod tests {
             let sensors = RawSensors {
                 depth: gradient_depth(),
                 ranges,
+                bumpers: [false; 3],
             };
             let frame = fuse(&sensors, &config);
             for row in 0..FRAME_HEIGHT {
@@ -102,6 +112,7 @@ mod tests {
         let sensors = RawSensors {
             depth: vec![0.0; FRAME_LEN],
             ranges: [0.1, 0.2, 0.45],
+            bumpers: [false; 3],
         };
         let frame = fuse(&sensors, &FusionConfig::default());
         assert_eq!(frame.get(59, 0), encode_depth(0.1));
@@ -110,5 +121,38 @@ mod tests {
         assert_eq!(frame.get(30, 52), encode_depth(0.2));
         assert_eq!(frame.get(10, 53), encode_depth(0.45));
         assert_eq!(frame.get(10, 79), encode_depth(0.45));
+    }
+
+    #[test]
+    fn a_pressed_bumper_writes_a_zero_range_into_its_band_only_when_asked() {
+        let paper = FusionConfig::default();
+        let with_bumpers = FusionConfig {
+            bumpers: true,
+            ..FusionConfig::default()
+        };
+        for (band, (start, end)) in [(0, 27), (27, 53), (53, 80)].into_iter().enumerate() {
+            let mut bumpers = [false; 3];
+            bumpers[band] = true;
+            // The band's own range sensor reads near, so the bumper must win over it.
+            let mut ranges = [1.5; 3];
+            ranges[band] = 0.3;
+            let sensors = RawSensors {
+                depth: gradient_depth(),
+                ranges,
+                bumpers,
+            };
+            let as_paper = fuse(&sensors, &paper);
+            let fused = fuse(&sensors, &with_bumpers);
+            for row in 0..FRAME_HEIGHT {
+                for col in 0..FRAME_WIDTH {
+                    let camera = encode_depth(sensors.depth[row * FRAME_WIDTH + col]);
+                    let inside = (start..end).contains(&col);
+                    let paper_expected = if inside { encode_depth(0.3) } else { camera };
+                    let expected = if inside { 0 } else { camera };
+                    assert_eq!(as_paper.get(row, col), paper_expected, "paper, band {band}");
+                    assert_eq!(fused.get(row, col), expected, "bumpers, band {band}");
+                }
+            }
+        }
     }
 }

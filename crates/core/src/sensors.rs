@@ -20,14 +20,20 @@ pub struct RawSensors {
     pub depth: Vec<f32>,
     /// Range readings in metres, `[left, centre, right]`, each within `[0, max_range]`.
     pub ranges: [f32; 3],
+    /// The Kobuki's three bumpers, `[left, centre, right]`: pressed while something touches
+    /// the front half of the body on that side. The range sensors (±30°) and the camera (±29°)
+    /// cannot see a contact at the body's side, yet it blocks a forward move; the bumpers are
+    /// the only sensor that can. Fusion uses them only when asked ([`crate::FusionConfig`]).
+    pub bumpers: [bool; 3],
 }
 
 impl RawSensors {
-    /// Readings with no depth anywhere and the given ranges.
+    /// Readings with no depth anywhere, the given ranges and no bumper pressed.
     pub fn blank(ranges: [f32; 3]) -> Self {
         Self {
             depth: vec![0.0; FRAME_LEN],
             ranges,
+            bumpers: [false; 3],
         }
     }
 }

@@ -178,6 +178,7 @@ impl<B: Body> Job<B> {
             world: config.world.clone(),
             seed: config.seed,
             preset: config.preset.clone(),
+            fusion: config.fusion.clone(),
         };
         Policy::from_agent(self.trainer.agent(), header, &crate::cpu_device())
     }

@@ -7,14 +7,14 @@ use burn::module::Module;
 use burn::prelude::Device;
 use burn::store::{ModuleRecord, ModuleSnapshot, SafetensorsStore};
 use burn::tensor::Bytes;
-use mdrl_core::{Action, ConfigError, MAX_STACK_FRAMES};
+use mdrl_core::{Action, ConfigError, FusionConfig, MAX_STACK_FRAMES};
 use serde::{Deserialize, Serialize};
 
 use crate::container::{Container, ContainerError};
 use crate::ddpg::actor_action;
 use crate::dqn::{greedy, q_values};
 use crate::networks::{Actor, ActorConfig, Critic, CriticConfig, DqnNet, DqnNetConfig};
-use crate::run_config::Algorithm;
+use crate::run_config::{Algorithm, RunConfig};
 use crate::trainer::{Agent, PolicyOutputs};
 
 /// The first bytes of a weights file.
@@ -40,6 +40,10 @@ pub struct WeightsHeader {
     pub seed: u64,
     /// Preset of the run.
     pub preset: String,
+    /// How the run fused its sensors, which acting must repeat: the policy learnt from frames
+    /// made this way. Files written before the field existed used the paper's fusion.
+    #[serde(default)]
+    pub fusion: FusionConfig,
 }
 
 /// Why weights could not be read.
@@ -119,10 +123,28 @@ fn checked_header(container: &Container) -> Result<WeightsHeader, WeightsError> 
             header.stack_frames
         )));
     }
+    header
+        .fusion
+        .validate()
+        .map_err(|e| WeightsError(format!("header: {}", e.within("fusion"))))?;
     Ok(header)
 }
 
 impl Policy {
+    /// The run config for acting with this policy, or for learning on from it (`mdrl eval`,
+    /// the browser viewer, the robot): the preset of its algorithm with its n and the fusion it
+    /// was trained with. Callers set the world, seed, steps and exploration.
+    pub fn run_config(&self) -> RunConfig {
+        let preset = match self.header.algorithm {
+            Algorithm::Dqn => "dqn-n8",
+            Algorithm::Ddpg => "ddpg",
+        };
+        let mut config = RunConfig::preset(preset).expect("the presets exist");
+        config.memory.stack_frames = self.header.stack_frames;
+        config.fusion = self.header.fusion.clone();
+        config
+    }
+
     /// The current policy of a training agent.
     pub fn from_agent(agent: &Agent, header: WeightsHeader, device: &Device) -> Self {
         let net = match agent {

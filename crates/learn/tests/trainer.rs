@@ -138,5 +138,6 @@ fn header() -> mdrl_learn::WeightsHeader {
         world: "simple".into(),
         seed: 0,
         preset: "dqn-n8".into(),
+        fusion: Default::default(),
     }
 }

@@ -1,7 +1,7 @@
 //! The weights format round-trips exactly, is refused clearly when damaged, exports as
 //! safetensors, and a trained policy loaded into a fresh agent acts the same.
 
-use mdrl_core::{FRAME_LEN, Rng};
+use mdrl_core::{FRAME_LEN, FusionConfig, Rng};
 use mdrl_learn::trainer::Agent;
 use mdrl_learn::{
     Algorithm, DdpgAgent, DdpgConfig, DqnAgent, DqnConfig, Policy, PolicyOutputs, WeightsHeader,
@@ -17,6 +17,7 @@ fn header(algorithm: Algorithm, n: usize) -> WeightsHeader {
         world: "simple".into(),
         seed: 3,
         preset: "test".into(),
+        fusion: FusionConfig::default(),
     }
 }
 
@@ -85,6 +86,36 @@ fn ddpg_weights_carry_the_critic_and_load_into_an_agent() {
         &mut Rng::new(1),
     ));
     assert_eq!(dqn.load_policy(&loaded).unwrap_err().field, "algorithm");
+}
+
+#[test]
+fn the_fusion_a_policy_was_trained_with_travels_with_its_weights_into_acting() {
+    let device = cpu_device();
+    let agent = Agent::Dqn(DqnAgent::new(
+        DqnConfig::default(),
+        4,
+        &device,
+        &mut Rng::new(1),
+    ));
+    let mut trained_with = header(Algorithm::Dqn, 4);
+    trained_with.fusion.bumpers = true;
+    let loaded = Policy::from_bytes(
+        &Policy::from_agent(&agent, trained_with, &device).to_bytes(),
+        &device,
+    )
+    .unwrap();
+    assert!(loaded.header.fusion.bumpers);
+    let config = loaded.run_config();
+    assert!(config.fusion.bumpers, "acting fuses as training did");
+    assert_eq!(config.memory.stack_frames, 4);
+    assert_eq!(config.algorithm, Algorithm::Dqn);
+    config.validate().unwrap();
+
+    // A header from before the field existed: the paper's fusion.
+    let legacy = r#"{"format": 1, "algorithm": "dqn", "stack_frames": 8, "trained_steps": 1,
+        "world": "simple", "seed": 1, "preset": "dqn-n8"}"#;
+    let legacy: WeightsHeader = serde_json::from_str(legacy).unwrap();
+    assert_eq!(legacy.fusion, FusionConfig::default());
 }
 
 #[test]

@@ -319,7 +319,7 @@ impl KobukiBody {
 impl Body for KobukiBody {
     fn sense(&mut self) -> Result<RawSensors, BodyError> {
         let timeout = self.config.link_timeout;
-        let (pose, ranges) = {
+        let (pose, ranges, bumpers) = {
             let state = self.wait(timeout, |s| {
                 s.host.core().is_some() && s.ir.ranges().is_some()
             });
@@ -339,7 +339,13 @@ impl Body for KobukiBody {
                 ));
             }
             let ranges = state.ir.ranges().expect("waited for a line");
-            (state.host.pose(), self.metres(ranges))
+            let core = state.host.core().expect("waited for feedback");
+            let bumpers = [
+                core.bumper_left(),
+                core.bumper_centre(),
+                core.bumper_right(),
+            ];
+            (state.host.pose(), self.metres(ranges), bumpers)
         };
         self.depth.observe_pose(pose);
         let depth = self.depth.next_frame().map_err(|e| {
@@ -358,7 +364,11 @@ impl Body for KobukiBody {
                 format!("a depth frame of {} values, not {FRAME_LEN}", depth.len()),
             ));
         }
-        Ok(RawSensors { depth, ranges })
+        Ok(RawSensors {
+            depth,
+            ranges,
+            bumpers,
+        })
     }
 
     fn drive(&mut self, twist: Twist) -> Result<DriveOutcome, BodyError> {

@@ -173,14 +173,9 @@ fn run_error(field: &'static str) -> impl Fn(&dyn core::fmt::Display) -> RunErro
 /// The run config of a new run on the robot from `policy` (the paper's robot learns for ever;
 /// a caller bounds its own process).
 pub fn robot_run_config(policy: &Policy, options: &RobotRunOptions) -> Result<RunConfig, RunError> {
-    let preset = match policy.header.algorithm {
-        Algorithm::Dqn => "dqn-n8",
-        Algorithm::Ddpg => "ddpg",
-    };
-    let mut config = RunConfig::preset(preset).expect("a preset");
+    let mut config = policy.run_config();
     config.world = ROBOT_WORLD.to_string();
     config.seed = options.seed;
-    config.memory.stack_frames = policy.stack_frames();
     config.steps = u64::MAX / 2;
     config.checkpoint_every = options.checkpoint_every;
     config.learning_starts = config.batch_size() as u64;

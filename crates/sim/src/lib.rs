@@ -9,6 +9,7 @@
 //! and all randomness from [`mdrl_core::Rng`].
 #![warn(missing_docs)]
 
+pub mod bumpers;
 pub mod coverage;
 pub mod depth_camera;
 mod drive;

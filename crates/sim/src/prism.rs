@@ -113,6 +113,24 @@ impl Footprint {
         }
     }
 
+    /// The point of the footprint nearest to `p` (`p` itself inside it).
+    pub fn closest_point(&self, p: Vec2) -> Vec2 {
+        match *self {
+            Self::Rect { centre, axis, half } => {
+                let local = Self::to_local(p - centre, axis).clamp(-half, half);
+                centre + axis * local.x + axis.perp() * local.y
+            }
+            Self::Circle { centre, radius } => {
+                let offset = p - centre;
+                if offset.length() <= radius {
+                    p
+                } else {
+                    centre + offset.normalize() * radius
+                }
+            }
+        }
+    }
+
     /// The first fraction `t` in [0, 1] of the move `start → start + delta` at which a disc of
     /// `radius` centred on the moving point touches the footprint (continuous collision
     /// detection: the disc's path is tested, not only where it ends). `None` if it never does,
@@ -230,6 +248,31 @@ mod tests {
             rect.ray_interval(Vec2::new(0.0, 0.6), Vec2::X).is_none(),
             "passes beside it"
         );
+    }
+
+    #[test]
+    fn closest_point_is_on_the_outline_and_as_far_as_distance_says() {
+        let rect = Footprint::rect(Vec2::new(1.0, 2.0), Vec2::new(2.0, 1.0), 0.7);
+        let disc = Footprint::Circle {
+            centre: Vec2::new(-1.0, 0.5),
+            radius: 0.4,
+        };
+        for footprint in [rect, disc] {
+            for p in [
+                Vec2::new(4.0, 2.0),
+                Vec2::new(1.0, -1.0),
+                Vec2::new(-3.0, 3.0),
+                Vec2::new(0.0, 0.0),
+            ] {
+                let q = footprint.closest_point(p);
+                assert!(
+                    ((q - p).length() - footprint.distance(p)).abs() < 1e-5,
+                    "{footprint:?} {p}"
+                );
+                assert!(footprint.distance(q) < 1e-5, "on the footprint");
+            }
+        }
+        assert_eq!(rect.closest_point(Vec2::new(1.0, 2.0)), Vec2::new(1.0, 2.0));
     }
 
     #[test]

@@ -7,6 +7,7 @@ use mdrl_core::{
 };
 use serde::{Deserialize, Serialize};
 
+use crate::bumpers;
 use crate::coverage::CoverageGrid;
 use crate::depth_camera::{CameraScratch, DepthCamera};
 use crate::drive::{self, DriveScratch};
@@ -162,6 +163,7 @@ impl SimBody {
         out.ranges =
             self.range_sensors
                 .read(&self.scene, self.pose, &mut self.range_scratch, range_noise);
+        out.bumpers = bumpers::pressed(&self.scene, self.pose, &self.config.robot);
     }
 
     /// The world the body is in.
