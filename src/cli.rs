@@ -224,6 +224,9 @@ pub struct EvalArgs {
     /// Seed of the sensor noise and the exploration.
     #[arg(long, default_value_t = 0, allow_negative_numbers = true)]
     pub seed: u64,
+    /// Print the result as one JSON object instead of a table.
+    #[arg(long)]
+    pub json: bool,
 }
 
 fn parse_preset(text: &str) -> Result<String, String> {

@@ -165,6 +165,69 @@ fn a_run_resumed_from_its_checkpoint_records_what_an_uninterrupted_run_records()
 }
 
 #[test]
+fn a_run_that_keeps_its_weights_has_one_file_per_checkpoint_and_eval_reads_each_as_json() {
+    let tmp = TempDir::new("train-keep");
+    let config = tmp.0.join("keep.json");
+    std::fs::write(
+        &config,
+        r#"{"preset": "dqn-n8", "steps": 130, "learning_starts": 40, "metrics_window": 40,
+            "checkpoint_every": 60, "keep_weights": true,
+            "memory": {"stack_frames": 2, "replay_capacity": 300}, "dqn": {"batch_size": 4}}"#,
+    )
+    .unwrap();
+    let out = tmp.0.join("runs");
+    ok(&[
+        "train",
+        "--config",
+        config.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--quiet",
+    ]);
+    let run = only_run(&out);
+    let mut kept: Vec<String> = std::fs::read_dir(run.join("weights"))
+        .unwrap()
+        .map(|e| e.unwrap().file_name().into_string().unwrap())
+        .collect();
+    kept.sort();
+    // Checkpoints at 60 and 120, and the save at the end of the budget.
+    assert_eq!(
+        kept,
+        [
+            "step-0000060.mdrl",
+            "step-0000120.mdrl",
+            "step-0000130.mdrl"
+        ]
+    );
+    for (file, steps) in [("step-0000060.mdrl", 60), ("step-0000130.mdrl", 130)] {
+        let weights = run.join("weights").join(file);
+        let line = ok(&[
+            "eval",
+            "--weights",
+            weights.to_str().unwrap(),
+            "--world",
+            "simple",
+            "--steps",
+            "30",
+            "--seed",
+            "5",
+            "--json",
+        ]);
+        let result: serde_json::Value = serde_json::from_str(line.trim()).unwrap();
+        assert_eq!(result["trained_steps"], steps, "{line}");
+        assert_eq!(result["steps"], 30);
+        let coverage = result["coverage"].as_f64().unwrap();
+        assert!(coverage > 0.0 && coverage <= 100.0, "{line}");
+        assert!(result["collisions_per_1k"].as_f64().unwrap() >= 0.0);
+    }
+    assert_eq!(
+        std::fs::read(run.join("weights/step-0000130.mdrl")).unwrap(),
+        std::fs::read(run.join("weights.mdrl")).unwrap(),
+        "the last kept file is the run's weights"
+    );
+}
+
+#[test]
 fn bad_training_input_gets_one_line_naming_it() {
     let tmp = TempDir::new("train-bad");
     assert!(refused(&["train", "--preset", "ppo"]).contains("--preset"));

@@ -56,6 +56,27 @@ pub fn run(args: EvalArgs) -> Result<(), String> {
     }
     let record = record.expect("the last step closes the window");
     let stats = trainer.body().stats();
+    if args.json {
+        // One object on one line, for scripts that compare many weights files
+        // (scripts/experiment.sh chooses a checkpoint this way).
+        let summary = serde_json::json!({
+            "weights": args.weights.display().to_string(),
+            "trained_steps": policy.header.trained_steps,
+            "world": args.world,
+            "seed": args.seed,
+            "steps": args.steps,
+            "learn": args.learn,
+            "exploration": exploration,
+            "coverage": record.coverage,
+            "collisions": stats.collisions,
+            "collisions_per_1k": record.collisions_per_1k,
+            "reward_sum": record.reward_window,
+            "turn_fraction": record.turn_fraction,
+            "distance_m": stats.distance_m,
+        });
+        println!("{summary}");
+        return Ok(());
+    }
     let mode = if args.learn {
         "still learning"
     } else {

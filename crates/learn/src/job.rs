@@ -159,7 +159,11 @@ impl<B: Body> Job<B> {
         };
         write(files::CHECKPOINT, &self.trainer.checkpoint())?;
         let policy = self.policy();
-        write(files::WEIGHTS, &policy.to_bytes())?;
+        let weights = policy.to_bytes();
+        if self.trainer.config().keep_weights {
+            write(&files::weights_at(self.trainer.steps()), &weights)?;
+        }
+        write(files::WEIGHTS, &weights)?;
         let safetensors = policy.to_safetensors().map_err(|e| JobError::Io {
             doing: format!("exporting {}", files::SAFETENSORS),
             error: std::io::Error::other(e.to_string()),

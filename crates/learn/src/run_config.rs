@@ -116,6 +116,10 @@ pub struct RunConfig {
     pub metrics_window: u64,
     /// Steps between checkpoints (5,000).
     pub checkpoint_every: u64,
+    /// Also keep the inference weights of every checkpoint, as `weights/step-NNNNNNN.mdrl` in
+    /// the run directory (off). A study can then evaluate the policy at each point of training
+    /// and choose one on a validation run (`scripts/experiment.sh`).
+    pub keep_weights: bool,
     /// DQN hyperparameters (used when `algorithm` is `dqn`).
     pub dqn: DqnConfig,
     /// DDPG hyperparameters (used when `algorithm` is `ddpg`).
@@ -156,6 +160,7 @@ impl RunConfig {
             train_every: 1,
             metrics_window: 500,
             checkpoint_every: 5_000,
+            keep_weights: false,
             dqn: DqnConfig::default(),
             ddpg: DdpgConfig::default(),
             reward: RewardConfig::default(),

@@ -21,6 +21,14 @@ pub mod files {
     pub const WEIGHTS: &str = "weights.mdrl";
     /// The latest inference weights as safetensors.
     pub const SAFETENSORS: &str = "weights.safetensors";
+    /// The folder of every checkpoint's inference weights, when the run keeps them.
+    pub const WEIGHTS_HISTORY: &str = "weights";
+
+    /// The kept inference weights of the checkpoint at `step`, inside [`WEIGHTS_HISTORY`];
+    /// zero-padded so that names sort by step.
+    pub fn weights_at(step: u64) -> String {
+        format!("{WEIGHTS_HISTORY}/step-{step:07}.mdrl")
+    }
 }
 
 /// Writes `bytes` to `path` atomically: a temporary file beside it, flushed to disk, then
@@ -89,9 +97,13 @@ impl RunDir {
         self.path.join(name)
     }
 
-    /// Writes a whole file atomically.
+    /// Writes a whole file atomically, creating the folder it is in (`name` may hold `/`).
     pub fn write(&self, name: &str, bytes: &[u8]) -> std::io::Result<()> {
-        write_atomic(&self.file(name), bytes)
+        let path = self.file(name);
+        if let Some(folder) = path.parent() {
+            fs::create_dir_all(folder)?;
+        }
+        write_atomic(&path, bytes)
     }
 
     /// Reads a whole file.
