@@ -7,11 +7,11 @@
 #   bash scripts/experiment.sh [CONFIG]      (default: the paper's dqn-n8 preset, 100,000 steps)
 #   bash scripts/experiment.sh --evaluate RUN_DIR    (only the choice and the comparison)
 #
-# The run keeps every checkpoint's weights (`keep_weights`). The choice: each checkpoint's
-# frozen greedy policy drives 2,000 steps in `simple` with seed 7 (validation); the one with
-# the highest coverage among those under 10 collisions per 1,000 steps is taken. It is then
-# tested with seeds none of the choice saw: 3, 11 and 23, 5,000 steps each, in `simple` and in
-# `complex`. A run interrupted (Ctrl-C, a stopped session) continues with
+# The run keeps every checkpoint's weights (`keep_weights`). The choice (validation): each
+# checkpoint's frozen greedy policy drives 5,000 steps in `simple` with seeds 5 and 7; among
+# those at or under 10 collisions per 1,000 steps on both, the one whose lower coverage of the
+# two is highest is taken. It is then tested with seeds the choice never saw, 3, 11 and 23,
+# 5,000 steps each, in `simple` and in the unseen `complex`. A run interrupted (Ctrl-C, a stopped session) continues with
 #   target/release/mdrl train --resume runs/experiment/<run>
 # and then `bash scripts/experiment.sh --evaluate runs/experiment/<run>`.
 set -euo pipefail
@@ -43,21 +43,30 @@ fi
 
 field() { python3 -c "import json, sys; print(json.loads(sys.argv[1])[sys.argv[2]])" "$1" "$2"; }
 
-echo "== validation: every kept checkpoint, frozen and greedy, simple, 2,000 steps, seed 7"
-best="" best_coverage=-1
+echo "== validation: every kept checkpoint, frozen and greedy, simple, 5,000 steps, seeds 5 and 7"
+best="" best_score=-1
 for weights in "$run"/weights/step-*.mdrl; do
-  result=$("$mdrl" eval --weights "$weights" --world simple --steps 2000 --seed 7 --json)
-  coverage=$(field "$result" coverage)
-  collisions=$(field "$result" collisions_per_1k)
-  turning=$(field "$result" turn_fraction)
-  printf '%s  coverage %5.1f %%  collisions %6.1f per 1,000  turning %4.1f %%\n' \
-    "$(basename "$weights")" "$coverage" "$collisions" "$(python3 -c "print(100 * $turning)")"
-  if python3 -c "import sys; sys.exit(0 if $collisions < 10 and $coverage > $best_coverage else 1)"; then
-    best=$weights best_coverage=$coverage
+  line="$(basename "$weights")"
+  score=101 worst_collisions=0
+  for seed in 5 7; do
+    result=$("$mdrl" eval --weights "$weights" --world simple --steps 5000 --seed "$seed" --json)
+    coverage=$(field "$result" coverage)
+    collisions=$(field "$result" collisions_per_1k)
+    turning=$(field "$result" turn_fraction)
+    line="$line | seed $seed: $(printf '%5.1f %% covered, %6.1f collisions per 1,000, %4.1f %% turning' \
+      "$coverage" "$collisions" "$(python3 -c "print(100 * $turning)")")"
+    score=$(python3 -c "print(min($score, $coverage))")
+    worst_collisions=$(python3 -c "print(max($worst_collisions, $collisions))")
+  done
+  echo "$line"
+  # The score is the lower coverage of the two seeds, so a policy must explore on both; one
+  # that collides more than 10 times per 1,000 steps on either is not eligible.
+  if python3 -c "import sys; sys.exit(0 if $worst_collisions <= 10 and $score > $best_score else 1)"; then
+    best=$weights best_score=$score
   fi
 done
 if [ -z "$best" ]; then
-  echo "no checkpoint stayed under 10 collisions per 1,000 steps in validation" >&2
+  echo "no checkpoint stayed at or under 10 collisions per 1,000 steps in validation" >&2
   exit 1
 fi
 echo "chosen: $best"

@@ -98,6 +98,7 @@ function drawViewer() {
   const rows = [
     ["step", s.step],
     ["IR left / centre / right", s.ranges ? s.ranges.map((r) => `${r.toFixed(2)} m`).join(" / ") : "–"],
+    ["bumpers left / centre / right", s.bumpers ? s.bumpers.map((b) => (b ? "pressed" : "–")).join(" / ") : "–"],
     ["action", s.action ?? "–"],
     ["policy outputs", s.outputs?.q
       ? `Q left ${s.outputs.q.left.toFixed(2)}, right ${s.outputs.q.right.toFixed(2)}, forward ${s.outputs.q.forward.toFixed(2)}`

@@ -175,24 +175,26 @@ impl Viewer {
         self.world.name.clone()
     }
 
-    /// Where things stand, as JSON: step, pose, IR ranges, action, the policy's outputs,
+    /// Where things stand, as JSON: step, pose, IR ranges, bumpers, action, the policy's outputs,
     /// reward, coverage, collisions, distance, exploration and the policy's header.
     pub fn status(&self) -> String {
         let stats = self.trainer.body().stats();
         let pose = self.trainer.body().pose();
-        let (action, outputs, reward, ranges) = match &self.last {
+        let (action, outputs, reward, ranges, bumpers) = match &self.last {
             Some(report) => (
                 Some(action_name(report.action)),
                 Some(outputs_json(report.outputs)),
                 Some(report.reward),
                 Some(report.ranges),
+                Some(report.bumpers),
             ),
-            None => (None, None, None, None),
+            None => (None, None, None, None, None),
         };
         serde_json::json!({
             "step": self.trainer.steps(),
             "pose": { "x": pose.x, "y": pose.y, "yaw": pose.yaw },
             "ranges": ranges,
+            "bumpers": bumpers,
             "action": action,
             "outputs": outputs,
             "reward": reward,

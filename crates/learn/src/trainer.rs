@@ -55,6 +55,8 @@ pub struct StepReport {
     pub pose: Pose,
     /// The ranges after it, `[left, centre, right]`.
     pub ranges: [f32; 3],
+    /// The bumpers pressed after it, `[left, centre, right]`.
+    pub bumpers: [bool; 3],
     /// The TD (critic) loss, if the step learned.
     pub td_loss: Option<f32>,
     /// The actor loss, if the step learned and the agent is DDPG.
@@ -306,6 +308,7 @@ impl<B: Body> Trainer<B> {
             collided,
             pose,
             ranges: sensors.ranges,
+            bumpers: sensors.bumpers,
             td_loss,
             actor_loss,
             record,
