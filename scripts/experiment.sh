@@ -42,6 +42,7 @@ PY
 fi
 
 field() { python3 -c "import json, sys; print(json.loads(sys.argv[1])[sys.argv[2]])" "$1" "$2"; }
+one_decimal() { printf '%.1f' "$1"; }
 
 echo "== validation: every kept checkpoint, frozen and greedy, simple, 5,000 steps, seeds 5 and 7"
 best="" best_score=-1
@@ -76,7 +77,7 @@ echo "== test: seeds 3, 11 and 23, 5,000 steps (coverage %, collisions per 1,000
 for world in simple complex; do
   for seed in 3 11 23; do
     learnt=$("$mdrl" eval --weights "$best" --world "$world" --steps 5000 --seed "$seed" --json)
-    line="$world seed $seed: learnt $(field "$learnt" coverage) / $(field "$learnt" collisions_per_1k)"
+    line="$world seed $seed: learnt $(one_decimal "$(field "$learnt" coverage)") / $(one_decimal "$(field "$learnt" collisions_per_1k)")"
     for policy in random forward; do
       report=$("$mdrl" sim --world "$world" --steps 5000 --policy "$policy" --seed "$seed")
       coverage=$(echo "$report" | sed -n 's/^ *coverage *\([0-9.]*\).*/\1/p')

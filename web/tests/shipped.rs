@@ -1,6 +1,6 @@
 //! The shipped weights (`web/models/`): each decodes into the current networks (a file made by
 //! an older network fails here, so a stale model cannot reach the page), and the shipped DQN
-//! beats a random policy on coverage in `simple` over a fixed seeded run.
+//! beats a random policy on coverage and on collisions in `simple` over a fixed seeded run.
 #![cfg(not(target_arch = "wasm32"))]
 
 use mdrl_core::{BaselineAgent, BaselinePolicy, Body};
@@ -38,13 +38,14 @@ fn every_shipped_model_decodes_into_the_current_networks() {
 }
 
 #[test]
-fn the_shipped_dqn_covers_more_of_simple_than_a_random_policy() {
+fn the_shipped_dqn_covers_more_of_simple_than_a_random_policy_and_collides_less() {
     let world = shipped::world("simple").unwrap().unwrap();
     let mut viewer = Viewer::from_parts(world.clone(), model("dqn-n8-simple.mdrl"), SEED).unwrap();
     for k in 0..STEPS {
         viewer.step_at(k as f64 * 0.2).unwrap();
     }
     let learnt = viewer.trainer().body().coverage().fraction();
+    let learnt_collisions = viewer.trainer().body().stats().collisions;
 
     let mut body = SimBody::new(world, SimConfig::default(), SEED).unwrap();
     let mut random = BaselineAgent::new(BaselinePolicy::Random, SEED);
@@ -63,5 +64,10 @@ fn the_shipped_dqn_covers_more_of_simple_than_a_random_policy() {
         "the shipped DQN covered {:.1} % of simple, a random policy {:.1} %",
         100.0 * learnt,
         100.0 * random
+    );
+    let random_collisions = body.stats().collisions;
+    assert!(
+        learnt_collisions < random_collisions,
+        "the shipped DQN collided {learnt_collisions} times, a random policy {random_collisions}"
     );
 }
