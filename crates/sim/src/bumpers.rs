@@ -10,14 +10,16 @@ use core::f32::consts::{FRAC_PI_2, FRAC_PI_6};
 use glam::Vec2;
 use mdrl_core::{Pose, RobotConfig, normalize_angle};
 
+use crate::grid::GridScratch;
+use crate::prism::Aabb;
 use crate::scene::Scene;
 
 /// How near an obstacle must come to the body's outline to press a bumper, metres: the
 /// bumper's travel. A blocked move stops 0.1 mm short of contact (`drive`), well within it.
 pub const BUMPER_REACH_M: f32 = 0.01;
 
-/// Index of the left bumper in the result of [`pressed`], the same order as the range sensors
-/// and the image's bands.
+/// Index of the left bumper in [`mdrl_core::RawSensors::bumpers`], the same order as the range
+/// sensors and the image's bands.
 pub const BUMPER_LEFT: usize = 0;
 /// Index of the centre bumper.
 pub const BUMPER_CENTRE: usize = 1;
@@ -28,7 +30,12 @@ pub const BUMPER_RIGHT: usize = 2;
 /// bumper covers ±30° around the heading, the side bumpers from there to ±90°; a contact
 /// behind the body presses none. Shapes the body passes under (a table top) and the edges of
 /// the floor, which stop the body too, count as obstacles.
-pub fn pressed(scene: &Scene, pose: Pose, robot: &RobotConfig) -> [bool; 3] {
+pub(crate) fn pressed(
+    scene: &Scene,
+    pose: Pose,
+    robot: &RobotConfig,
+    scratch: &mut GridScratch,
+) -> [bool; 3] {
     let centre = Vec2::new(pose.x, pose.y);
     let reach = robot.radius_m + BUMPER_REACH_M;
     let mut bumpers = [false; 3];
@@ -40,7 +47,13 @@ pub fn pressed(scene: &Scene, pose: Pose, robot: &RobotConfig) -> [bool; 3] {
             bumpers[bumper] = true;
         }
     };
-    for prism in &scene.prisms {
+    // Only the prisms in the grid cells around the body can be within reach.
+    let around = Aabb::around(&[centre]).grown(reach);
+    scene
+        .grid
+        .query(around, &mut scratch.mailbox, &mut scratch.candidates);
+    for &index in &scratch.candidates {
+        let prism = &scene.prisms[index as usize];
         if prism.z_min < robot.height_m {
             touch(prism.footprint.closest_point(centre));
         }

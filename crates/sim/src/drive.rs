@@ -7,29 +7,13 @@
 use glam::Vec2;
 use mdrl_core::{Pose, RobotConfig, Twist, normalize_angle};
 
-use crate::grid::Mailbox;
+use crate::grid::GridScratch;
 use crate::prism::Aabb;
 use crate::scene::Scene;
 
 /// Gap left between the body and what it stopped against, metres, so that rounding can never
 /// put it inside.
 const CONTACT_SKIN_M: f32 = 1e-4;
-
-/// Reusable buffers for the motion's grid queries.
-#[derive(Debug, Clone)]
-pub(crate) struct DriveScratch {
-    mailbox: Mailbox,
-    candidates: Vec<u32>,
-}
-
-impl DriveScratch {
-    pub fn new(scene: &Scene) -> Self {
-        Self {
-            mailbox: scene.mailbox(),
-            candidates: Vec::new(),
-        }
-    }
-}
 
 /// What one sub-step did.
 pub(crate) struct SubStep {
@@ -64,7 +48,7 @@ pub(crate) fn sub_step(
     pose: Pose,
     twist: Twist,
     dt: f32,
-    scratch: &mut DriveScratch,
+    scratch: &mut GridScratch,
 ) -> SubStep {
     let heading = pose.yaw + twist.angular * dt;
     let start = Vec2::new(pose.x, pose.y);

@@ -42,6 +42,24 @@ impl Mailbox {
     }
 }
 
+/// The buffers a grid query reuses: its mailbox and the prisms it found. The range sensors,
+/// the motion and the bumpers of one body query one after the other, so they share one.
+#[derive(Debug, Clone)]
+pub(crate) struct GridScratch {
+    pub mailbox: Mailbox,
+    pub candidates: Vec<u32>,
+}
+
+impl GridScratch {
+    /// Buffers for a world of `prisms` prisms.
+    pub fn new(prisms: usize) -> Self {
+        Self {
+            mailbox: Mailbox::new(prisms),
+            candidates: Vec::new(),
+        }
+    }
+}
+
 impl Grid {
     pub fn new(prisms: &[Prism], bounds: Aabb, cell: f32) -> Self {
         let size = bounds.max - bounds.min;

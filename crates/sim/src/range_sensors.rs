@@ -5,7 +5,7 @@
 use glam::Vec2;
 use mdrl_core::{Pose, RangeSensorConfig, Rng};
 
-use crate::grid::Mailbox;
+use crate::grid::GridScratch;
 use crate::prism::Aabb;
 use crate::scene::Scene;
 
@@ -16,22 +16,6 @@ pub struct RangeSensors {
     /// Each sensor's angle off the heading, radians, ordered left, centre, right.
     angles: [f32; 3],
     body_radius: f32,
-}
-
-/// Reusable buffers for the sensors' grid queries.
-#[derive(Debug, Clone)]
-pub(crate) struct RangeScratch {
-    mailbox: Mailbox,
-    candidates: Vec<u32>,
-}
-
-impl RangeScratch {
-    pub fn new(scene: &Scene) -> Self {
-        Self {
-            mailbox: scene.mailbox(),
-            candidates: Vec::new(),
-        }
-    }
 }
 
 impl RangeSensors {
@@ -57,7 +41,7 @@ impl RangeSensors {
         &self,
         scene: &Scene,
         pose: Pose,
-        scratch: &mut RangeScratch,
+        scratch: &mut GridScratch,
         mut noise: Option<(f32, &mut Rng)>,
     ) -> [f32; 3] {
         let max = self.config.max_range_m;

@@ -10,9 +10,10 @@ use serde::{Deserialize, Serialize};
 use crate::bumpers;
 use crate::coverage::CoverageGrid;
 use crate::depth_camera::{CameraScratch, DepthCamera};
-use crate::drive::{self, DriveScratch};
+use crate::drive;
+use crate::grid::GridScratch;
 use crate::noise::NoiseConfig;
-use crate::range_sensors::{RangeScratch, RangeSensors};
+use crate::range_sensors::RangeSensors;
 use crate::scene::Scene;
 use crate::world::World;
 use crate::world_file::{WorldError, check_start};
@@ -114,8 +115,8 @@ pub struct SimBody {
     coverage: CoverageGrid,
     stats: SimStats,
     camera_scratch: CameraScratch,
-    range_scratch: RangeScratch,
-    drive_scratch: DriveScratch,
+    /// Shared by the range sensors, the bumpers and the motion, which query one at a time.
+    grid_scratch: GridScratch,
 }
 
 impl SimBody {
@@ -138,8 +139,7 @@ impl SimBody {
             coverage,
             stats: SimStats::default(),
             camera_scratch: CameraScratch::new(&scene),
-            range_scratch: RangeScratch::new(&scene),
-            drive_scratch: DriveScratch::new(&scene),
+            grid_scratch: GridScratch::new(scene.prisms.len()),
             scene,
             config,
         })
@@ -162,8 +162,13 @@ impl SimBody {
             .then_some((noise.range_sigma_m, &mut self.range_rng));
         out.ranges =
             self.range_sensors
-                .read(&self.scene, self.pose, &mut self.range_scratch, range_noise);
-        out.bumpers = bumpers::pressed(&self.scene, self.pose, &self.config.robot);
+                .read(&self.scene, self.pose, &mut self.grid_scratch, range_noise);
+        out.bumpers = bumpers::pressed(
+            &self.scene,
+            self.pose,
+            &self.config.robot,
+            &mut self.grid_scratch,
+        );
     }
 
     /// The world the body is in.
@@ -222,7 +227,7 @@ impl Body for SimBody {
                 self.pose,
                 twist,
                 dt,
-                &mut self.drive_scratch,
+                &mut self.grid_scratch,
             );
             let moved = Vec2::new(step.pose.x - self.pose.x, step.pose.y - self.pose.y).length();
             let rolled = f64::from(dt * step.fraction);
