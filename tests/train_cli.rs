@@ -43,6 +43,18 @@ fn write_config(dir: &Path, steps: u64) -> PathBuf {
     path
 }
 
+/// `mdrl train --config CONFIG --out OUT --quiet`, which must succeed.
+fn train(config: &Path, out: &Path) {
+    ok(&[
+        "train",
+        "--config",
+        config.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--quiet",
+    ]);
+}
+
 fn only_run(out: &Path) -> PathBuf {
     let runs: Vec<PathBuf> = std::fs::read_dir(out)
         .unwrap()
@@ -66,14 +78,7 @@ fn a_run_resumed_from_its_checkpoint_records_what_an_uninterrupted_run_records()
     let tmp = TempDir::new("train");
     let (straight_out, split_out) = (tmp.0.join("straight"), tmp.0.join("split"));
     let long = write_config(&tmp.0, 120);
-    ok(&[
-        "train",
-        "--config",
-        long.to_str().unwrap(),
-        "--out",
-        straight_out.to_str().unwrap(),
-        "--quiet",
-    ]);
+    train(&long, &straight_out);
     let straight = only_run(&straight_out);
     for file in [
         "config.json",
@@ -88,14 +93,7 @@ fn a_run_resumed_from_its_checkpoint_records_what_an_uninterrupted_run_records()
     assert!(name.starts_with("simple__dqn__n4__1__"), "{name}");
 
     let short = write_config(&tmp.0, 60);
-    ok(&[
-        "train",
-        "--config",
-        short.to_str().unwrap(),
-        "--out",
-        split_out.to_str().unwrap(),
-        "--quiet",
-    ]);
+    train(&short, &split_out);
     let split = only_run(&split_out);
     assert_eq!(metrics(&split).len(), 1, "one window by step 60");
     ok(&[
@@ -176,14 +174,7 @@ fn a_run_that_keeps_its_weights_has_one_file_per_checkpoint_and_eval_reads_each_
     )
     .unwrap();
     let out = tmp.0.join("runs");
-    ok(&[
-        "train",
-        "--config",
-        config.to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-        "--quiet",
-    ]);
+    train(&config, &out);
     let run = only_run(&out);
     let mut kept: Vec<String> = std::fs::read_dir(run.join("weights"))
         .unwrap()

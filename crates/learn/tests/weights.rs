@@ -21,6 +21,16 @@ fn header(algorithm: Algorithm, n: usize) -> WeightsHeader {
     }
 }
 
+/// A DQN agent with fresh networks for n-frame states, seeded.
+fn fresh_dqn(n: usize) -> Agent {
+    Agent::Dqn(DqnAgent::new(
+        DqnConfig::default(),
+        n,
+        &cpu_device(),
+        &mut Rng::new(1),
+    ))
+}
+
 fn state(n: usize) -> Vec<f32> {
     let mut rng = Rng::new(4);
     (0..n * FRAME_LEN).map(|_| rng.next_f32()).collect()
@@ -29,12 +39,7 @@ fn state(n: usize) -> Vec<f32> {
 #[test]
 fn dqn_weights_round_trip_exactly() {
     let device = cpu_device();
-    let agent = Agent::Dqn(DqnAgent::new(
-        DqnConfig::default(),
-        5,
-        &device,
-        &mut Rng::new(1),
-    ));
+    let agent = fresh_dqn(5);
     let policy = Policy::from_agent(&agent, header(Algorithm::Dqn, 5), &device);
     let bytes = policy.to_bytes();
     assert!(bytes.len() < 8_000_000, "compact: {} bytes", bytes.len());
@@ -79,24 +84,14 @@ fn ddpg_weights_carry_the_critic_and_load_into_an_agent() {
         "the agent now acts as the loaded policy"
     );
 
-    let mut dqn = Agent::Dqn(DqnAgent::new(
-        DqnConfig::default(),
-        1,
-        &device,
-        &mut Rng::new(1),
-    ));
+    let mut dqn = fresh_dqn(1);
     assert_eq!(dqn.load_policy(&loaded).unwrap_err().field, "algorithm");
 }
 
 #[test]
 fn the_fusion_a_policy_was_trained_with_travels_with_its_weights_into_acting() {
     let device = cpu_device();
-    let agent = Agent::Dqn(DqnAgent::new(
-        DqnConfig::default(),
-        4,
-        &device,
-        &mut Rng::new(1),
-    ));
+    let agent = fresh_dqn(4);
     let mut trained_with = header(Algorithm::Dqn, 4);
     trained_with.fusion.bumpers = true;
     let loaded = Policy::from_bytes(
@@ -121,12 +116,7 @@ fn the_fusion_a_policy_was_trained_with_travels_with_its_weights_into_acting() {
 #[test]
 fn damaged_or_stale_weights_are_refused_with_a_reason() {
     let device = cpu_device();
-    let agent = Agent::Dqn(DqnAgent::new(
-        DqnConfig::default(),
-        2,
-        &device,
-        &mut Rng::new(1),
-    ));
+    let agent = fresh_dqn(2);
     let bytes = Policy::from_agent(&agent, header(Algorithm::Dqn, 2), &device).to_bytes();
     assert!(
         Policy::from_bytes(&bytes[..bytes.len() / 2], &device)
@@ -145,12 +135,7 @@ fn damaged_or_stale_weights_are_refused_with_a_reason() {
 #[test]
 fn safetensors_export_names_every_layer() {
     let device = cpu_device();
-    let agent = Agent::Dqn(DqnAgent::new(
-        DqnConfig::default(),
-        8,
-        &device,
-        &mut Rng::new(1),
-    ));
+    let agent = fresh_dqn(8);
     let bytes = Policy::from_agent(&agent, header(Algorithm::Dqn, 8), &device)
         .to_safetensors()
         .unwrap();
