@@ -7,8 +7,11 @@
 #   bash scripts/experiment.sh [CONFIG]      (default: the paper's dqn-n8 preset, 100,000 steps)
 #   bash scripts/experiment.sh --evaluate RUN_DIR    (only the choice and the comparison)
 #
-# The run keeps every checkpoint's weights (`keep_weights`). The choice (validation): each
-# checkpoint's frozen greedy policy drives 5,000 steps in `simple` with seeds 5 and 7; among
+# The run keeps every checkpoint's weights (`keep_weights`). Every learnt policy is evaluated
+# frozen, acting ε-greedily with ε = 0.05 (EVAL_EPSILON), the evaluation protocol of Mnih et
+# al. 2015: a purely greedy policy can lock itself into a loop (turning in place) that one
+# random action in twenty breaks (docs/DECISIONS.md). The choice (validation): each
+# checkpoint's frozen policy drives 5,000 steps in `simple` with seeds 5 and 7; among
 # those at or under 10 collisions per 1,000 steps on both, the one whose lower coverage of the
 # two is highest is taken. It is then tested with seeds the choice never saw, 3, 11 and 23,
 # 5,000 steps each, in `simple` and in the unseen `complex`. A run interrupted (Ctrl-C, a stopped session) continues with
@@ -19,6 +22,7 @@ cd "$(dirname "$0")/.."
 cargo build --release -p mdrl
 mdrl=target/release/mdrl
 out=runs/experiment
+epsilon=${EVAL_EPSILON:-0.05}
 
 if [ "${1:-}" = "--evaluate" ]; then
   run=${2:?"--evaluate needs a run directory"}
@@ -44,13 +48,14 @@ fi
 field() { python3 -c "import json, sys; print(json.loads(sys.argv[1])[sys.argv[2]])" "$1" "$2"; }
 one_decimal() { printf '%.1f' "$1"; }
 
-echo "== validation: every kept checkpoint, frozen and greedy, simple, 5,000 steps, seeds 5 and 7"
+echo "== validation: every kept checkpoint, frozen, epsilon $epsilon, simple, 5,000 steps, seeds 5 and 7"
 best="" best_score=-1
 for weights in "$run"/weights/step-*.mdrl; do
   line="$(basename "$weights")"
   score=101 worst_collisions=0
   for seed in 5 7; do
-    result=$("$mdrl" eval --weights "$weights" --world simple --steps 5000 --seed "$seed" --json)
+    result=$("$mdrl" eval --weights "$weights" --world simple --steps 5000 --seed "$seed" \
+      --epsilon "$epsilon" --json)
     coverage=$(field "$result" coverage)
     collisions=$(field "$result" collisions_per_1k)
     turning=$(field "$result" turn_fraction)
@@ -74,17 +79,22 @@ echo "chosen: $best"
 
 echo
 echo "== test: seeds 3, 11 and 23, 5,000 steps (coverage %, collisions per 1,000 steps)"
+echo "   learnt at epsilon $epsilon, then the same policy greedy (epsilon 0), random, forward"
 for world in simple complex; do
   for seed in 3 11 23; do
-    learnt=$("$mdrl" eval --weights "$best" --world "$world" --steps 5000 --seed "$seed" --json)
-    line="$world seed $seed: learnt $(one_decimal "$(field "$learnt" coverage)") / $(one_decimal "$(field "$learnt" collisions_per_1k)")"
+    line="$world seed $seed:"
+    for learnt_epsilon in "$epsilon" 0; do
+      learnt=$("$mdrl" eval --weights "$best" --world "$world" --steps 5000 --seed "$seed" \
+        --epsilon "$learnt_epsilon" --json)
+      line="$line learnt(ε $learnt_epsilon) $(one_decimal "$(field "$learnt" coverage)") / $(one_decimal "$(field "$learnt" collisions_per_1k)"),"
+    done
     for policy in random forward; do
       report=$("$mdrl" sim --world "$world" --steps 5000 --policy "$policy" --seed "$seed")
       coverage=$(echo "$report" | sed -n 's/^ *coverage *\([0-9.]*\).*/\1/p')
       collisions=$(echo "$report" | sed -n 's/.*(\([0-9.]*\) per 1,000 steps).*/\1/p')
-      line="$line, $policy $coverage / $collisions"
+      line="$line $policy $coverage / $collisions,"
     done
-    echo "$line"
+    echo "${line%,}"
   done
 done
 "$mdrl" plot "$run" --out "$run/plot"

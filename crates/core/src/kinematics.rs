@@ -20,6 +20,14 @@ impl Twist {
 
     /// Standing still.
     pub const STOP: Twist = Twist::new(0.0, 0.0);
+
+    /// What is left of this command when the way ahead is blocked: the turn, in place. A round
+    /// body can always turn where it stands, so a blocked move loses its translation and keeps
+    /// its rotation, in the simulator and on the robot alike. Without that, a continuous
+    /// policy whose gas is never exactly 0 (a sigmoid) could never turn away from a wall.
+    pub const fn turn_in_place(self) -> Twist {
+        Twist::new(0.0, self.angular)
+    }
 }
 
 /// Where the robot's centre is on the floor and which way it faces.

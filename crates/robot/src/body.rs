@@ -10,10 +10,11 @@
 //! control period; [`Body::sense`] reads the latest ranges and one depth frame. Fusion is the
 //! trainer's business, as in simulation.
 //!
-//! Hazards (bumper, cliff, wheel drop) stop the motors at once and count as a collision of the
-//! period they happen in. A bumper or cliff that stays pressed refuses commands that drive
-//! forward (turning away is how the robot gets free, as a blocked move in the simulator still
-//! lets it turn); a dropped wheel refuses all motion until it is back on the floor.
+//! Hazards (bumper, cliff, wheel drop) stop the forward motion at once and count as a collision
+//! of the period they happen in. While a bumper or cliff stays pressed, a command that drives
+//! forward keeps only its turn, in place ([`Twist::turn_in_place`]): turning away is how the
+//! robot gets free, and a blocked move in the simulator does the same. A dropped wheel stops
+//! all motion until it is back on the floor.
 //!
 //! Speed 0 is the last thing written before a link is let go: when the body is dropped (also
 //! while unwinding from a panic), when [`StopHandle::stop`] is called (Ctrl-C, SIGTERM), and
@@ -379,9 +380,12 @@ impl Body for KobukiBody {
             Self::check(&state)?;
             let now = state.now();
             let [bumper, cliff, wheel_drop] = state.hazards;
-            let refused = wheel_drop || ((bumper || cliff) && twist.linear > 0.0);
-            if refused {
+            let blocked = (bumper || cliff) && twist.linear > 0.0;
+            if wheel_drop {
                 state.host.set_command(now, Twist::STOP);
+                state.hazard_latch = true;
+            } else if blocked {
+                state.host.set_command(now, twist.turn_in_place());
                 state.hazard_latch = true;
             } else {
                 state.host.set_command(now, twist);
@@ -541,7 +545,8 @@ fn kobuki_loop(link: Box<dyn Link>, shared: &Shared, tick: Duration) {
     }
 }
 
-/// Stops the motors on the frame where a hazard appears; latches it as the period's collision.
+/// Stops the forward motion on the frame where a hazard appears (all motion for a dropped
+/// wheel); latches it as the period's collision.
 fn check_hazards(state: &mut State, now: Duration) {
     let pressed_since_last = state.host.take_bumped();
     let Some(core) = state.host.core().copied() else {
@@ -554,7 +559,12 @@ fn check_hazards(state: &mut State, now: Duration) {
         || (now_hazards[1] && !state.hazards[1])
         || (now_hazards[2] && !state.hazards[2]);
     if rising {
-        state.host.set_command(now, Twist::STOP);
+        let left = if now_hazards[2] {
+            Twist::STOP
+        } else {
+            state.host.command_in_force(now).turn_in_place()
+        };
+        state.host.set_command(now, left);
         state.urgent = true;
         state.hazard_latch = true;
         state.hazard_stops += 1;

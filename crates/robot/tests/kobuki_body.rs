@@ -181,6 +181,18 @@ impl Rig {
     fn last_command(&self) -> BaseControl {
         self.wire.lock().unwrap().commands.last().unwrap().1
     }
+
+    /// Waits (at most 5 s) until the body has seen a hazard (a hazard stop counted).
+    fn wait_hazard_stop(&mut self) {
+        let deadline = Instant::now() + Duration::from_secs(5);
+        while self.body().status().hazard_stops == 0 {
+            assert!(
+                Instant::now() < deadline,
+                "the hazard never reached the body"
+            );
+            thread::yield_now();
+        }
+    }
 }
 
 impl Drop for Rig {
@@ -252,6 +264,26 @@ fn a_bumper_stops_the_motors_within_a_tick_and_counts_as_a_collision() {
 }
 
 #[test]
+fn a_forward_command_against_a_pressed_bumper_keeps_only_its_turn() {
+    let mut rig = Rig::new();
+    rig.set(|w| w.bumpers = Bumpers::CENTRE);
+    rig.wait_hazard_stop();
+    let sent = Instant::now();
+    let collided = rig.body().drive(Twist::new(0.1, 1.0)).unwrap().collided;
+    assert!(
+        collided,
+        "driving forward into the pressed bumper is a collision"
+    );
+    // Radius 1 is the Kobuki's turn in place; the speed is the wheel speed of 1 rad/s.
+    rig.wait_command(sent, |c| c.radius_mm == 1 && c.speed_mm_s > 0);
+    let last = rig.last_command();
+    assert!(
+        last.radius_mm == 1 && last.speed_mm_s > 0,
+        "the base is still turning left in place at the period's end: {last:?}"
+    );
+}
+
+#[test]
 fn a_silent_policy_is_stopped_by_the_watchdog() {
     let mut rig = Rig::new();
     rig.body().drive(Twist::new(0.0, 1.0)).unwrap();
@@ -270,12 +302,8 @@ fn a_dropped_wheel_refuses_all_motion() {
     rig.set(|w| w.wheel_drop = true);
     let t = Instant::now();
     rig.wait_command(t - Duration::from_secs(1), |c| c == BaseControl::STOP);
-    // Wait until the body has seen the drop (a stop counted), then try to turn.
-    let deadline = Instant::now() + Duration::from_secs(5);
-    while rig.body().status().hazard_stops == 0 {
-        assert!(Instant::now() < deadline, "the drop never reached the body");
-        thread::yield_now();
-    }
+    // Once the body has seen the drop, try to turn.
+    rig.wait_hazard_stop();
     assert!(rig.body().drive(Twist::new(0.0, 1.0)).unwrap().collided);
     assert_eq!(rig.last_command(), BaseControl::STOP);
 }

@@ -1,8 +1,9 @@
 //! Differential-drive motion of a round body over one control period, in sub-steps, with
 //! continuous collision detection (SPEC section 1). A move that would touch an obstacle stops
-//! at contact and counts as a collision; the body never enters an obstacle, whatever the
-//! speed and the number of sub-steps, because each sub-step's whole path is swept, not only
-//! its end.
+//! its translation at contact and counts as a collision; its rotation goes on, since a round
+//! body turns in place without touching anything ([`Twist::turn_in_place`]). The body never
+//! enters an obstacle, whatever the speed and the number of sub-steps, because each sub-step's
+//! whole path is swept, not only its end.
 
 use glam::Vec2;
 use mdrl_core::{Pose, RobotConfig, Twist, normalize_angle};
@@ -18,7 +19,8 @@ const CONTACT_SKIN_M: f32 = 1e-4;
 /// What one sub-step did.
 pub(crate) struct SubStep {
     pub pose: Pose,
-    /// The fraction of the sub-step's motion that happened (1 unless blocked).
+    /// The fraction of the sub-step's translation that happened (1 unless blocked); the
+    /// rotation always happens in full.
     pub fraction: f32,
     pub blocked: bool,
 }
@@ -41,7 +43,8 @@ pub(crate) fn achievable(twist: Twist, robot: &RobotConfig) -> Twist {
 }
 
 /// Moves the body from `pose` along `twist` for `dt` seconds: the exact arc of constant
-/// speeds, stopped at first contact.
+/// speeds, its translation stopped at first contact, its heading turned by the whole
+/// sub-step's rotation.
 pub(crate) fn sub_step(
     scene: &Scene,
     robot: &RobotConfig,
@@ -106,7 +109,8 @@ pub(crate) fn sub_step(
     } else {
         (start, 0.0)
     };
-    let yaw = normalize_angle(pose.yaw + twist.angular * dt * fraction);
+    // The arc stops at contact; the body then turns in place for the rest of the sub-step.
+    let yaw = normalize_angle(heading);
     SubStep {
         pose: Pose {
             x: at.x,

@@ -216,7 +216,7 @@ impl Body for SimBody {
 
     fn drive(&mut self, twist: Twist) -> Result<DriveOutcome, BodyError> {
         let robot = &self.config.robot;
-        let twist = drive::achievable(twist, robot);
+        let mut twist = drive::achievable(twist, robot);
         let dt = robot.control_period_s / self.config.substeps as f32;
         let half = f64::from(robot.wheel_separation_m) * 0.5;
         let mut collided = false;
@@ -230,18 +230,20 @@ impl Body for SimBody {
                 &mut self.grid_scratch,
             );
             let moved = Vec2::new(step.pose.x - self.pose.x, step.pose.y - self.pose.y).length();
-            let rolled = f64::from(dt * step.fraction);
+            // Each wheel's travel: the translation's share up to contact, the rotation's in full.
+            let rolled = f64::from(twist.linear) * f64::from(dt * step.fraction);
+            let turned = f64::from(twist.angular) * half * f64::from(dt);
             self.stats.distance_m += f64::from(moved);
-            self.stats.wheel_travel_m[0] +=
-                (f64::from(twist.linear) - f64::from(twist.angular) * half) * rolled;
-            self.stats.wheel_travel_m[1] +=
-                (f64::from(twist.linear) + f64::from(twist.angular) * half) * rolled;
+            self.stats.wheel_travel_m[0] += rolled - turned;
+            self.stats.wheel_travel_m[1] += rolled + turned;
             self.pose = step.pose;
             self.coverage
                 .cover_disc(Vec2::new(self.pose.x, self.pose.y), robot.radius_m);
             if step.blocked {
+                // Stopped at contact for the rest of the period, like a bumper stop on the
+                // robot, but still turning in place as commanded.
                 collided = true;
-                break; // stopped at contact for the rest of the period, like a bumper stop
+                twist = twist.turn_in_place();
             }
         }
         self.stats.steps += 1;

@@ -1,5 +1,5 @@
 //! Differential drive with collisions: the body stops at contact, counts one collision per
-//! blocked step, and never enters an obstacle.
+//! blocked step, keeps turning when blocked, and never enters an obstacle.
 
 use mdrl_core::{ActionConfig, Body, DiscreteAction, Pose, Twist};
 use mdrl_sim::{NoiseConfig, SimBody, SimConfig, parse_world};
@@ -144,6 +144,42 @@ fn the_body_passes_under_a_table_top_but_not_through_its_legs() {
     assert!(hit, "the leg blocks the body");
     let p = body.pose();
     assert!((glam::Vec2::new(p.x, p.y).distance(leg) - 0.025 - RADIUS).abs() < 1e-3);
+}
+
+#[test]
+fn a_blocked_move_keeps_its_turn_and_loses_only_its_translation() {
+    let config = SimConfig {
+        noise: NoiseConfig::off(),
+        ..SimConfig::default()
+    };
+    // Head-on against the wall, 1 mm short of contact.
+    let start = Pose::new(1.0 - RADIUS - 1e-3, 0.0, 0.0);
+    let mut body = SimBody::new(world(WALL_AT_ONE, start), config, 0).unwrap();
+    // A little gas with a full turn, as a continuous actor whose gas never reaches 0 sends.
+    // Wheel speeds of 0.05 ∓ 0.115 m/s are within the limit, so the command is not scaled.
+    let outcome = body.drive(Twist::new(0.05, 1.0)).unwrap();
+    assert!(outcome.collided, "the forward part runs into the wall");
+    let p = body.pose();
+    assert!(
+        (p.yaw - 0.2).abs() < 1e-4,
+        "the whole period's turn, 1 rad/s × 0.2 s, happens: yaw {}",
+        p.yaw
+    );
+    assert!(
+        p.x <= 1.0 - RADIUS && p.x >= start.x - 1e-4 && p.y.abs() < 1e-3,
+        "the translation stops at contact: {p:?}"
+    );
+    let [left, right] = body.stats().wheel_travel_m;
+    assert!(
+        (right - left - 2.0 * 0.115 * 0.2).abs() < 1e-4,
+        "the wheels turned the body by the whole 0.2 rad: {left} and {right}"
+    );
+    // Turning that way while still pressing on, it comes free within a quarter turn or so.
+    let freed = (0..20).position(|_| !body.drive(Twist::new(0.05, 1.0)).unwrap().collided);
+    assert!(
+        freed.is_some_and(|step| step <= 10),
+        "turning with a little gas frees the body: {freed:?}"
+    );
 }
 
 #[test]

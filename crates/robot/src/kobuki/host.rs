@@ -98,6 +98,11 @@ impl KobukiHost {
         self.watchdog.command(now, twist);
     }
 
+    /// The command in force at `now`: the last one while fresh, stop once it is stale.
+    pub fn command_in_force(&self, now: Duration) -> Twist {
+        self.watchdog.output(now)
+    }
+
     /// The BaseControl to send at `now`: the last command while fresh, stop once it is older
     /// than the watchdog's timeout.
     pub fn base_control(&self, now: Duration) -> BaseControl {
