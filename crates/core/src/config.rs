@@ -256,6 +256,11 @@ pub struct RewardConfig {
     pub range_scale_m: f32,
     /// Subtracted on a step whose move collided. 0 in the paper's reward.
     pub collision_penalty: f32,
+    /// A continuous action's `A_turning`: this times |turn|. 0 in the paper's reward (SPEC
+    /// section 5), where turning costs a continuous policy nothing, so full gas with a steady
+    /// turn, a tight circle that never collides, earns the most (docs/RESULTS.md, "Pixel
+    /// DDPG"). Discrete turns cost 1 whatever this is.
+    pub continuous_turn_penalty: f32,
 }
 
 impl Default for RewardConfig {
@@ -263,6 +268,7 @@ impl Default for RewardConfig {
         Self {
             range_scale_m: 2.0,
             collision_penalty: 0.0,
+            continuous_turn_penalty: 0.0,
         }
     }
 }
@@ -271,7 +277,8 @@ impl RewardConfig {
     /// Checks that every field can work.
     pub fn validate(&self) -> Result<(), ConfigError> {
         positive("range_scale_m", self.range_scale_m)?;
-        non_negative("collision_penalty", self.collision_penalty)
+        non_negative("collision_penalty", self.collision_penalty)?;
+        non_negative("continuous_turn_penalty", self.continuous_turn_penalty)
     }
 }
 

@@ -6,8 +6,9 @@ use crate::config::RewardConfig;
 /// `R = (s_left + s_centre + s_right) + (A_forward − A_turning)`, ranges scaled to [0, 1].
 ///
 /// Discrete: `A_forward` = 1 for Forward, `A_turning` = 1 for Left or Right. Continuous:
-/// `A_forward` = gas and `A_turning` = 0 (SPEC section 5, decided). `collided` costs
-/// `collision_penalty`, which is 0 in the paper's reward.
+/// `A_forward` = gas and `A_turning` = `continuous_turn_penalty` × |turn|, 0 in the paper's
+/// reward (SPEC section 5, decided). `collided` costs `collision_penalty`, which is 0 in the
+/// paper's reward.
 pub fn reward(ranges: [f32; 3], action: Action, collided: bool, config: &RewardConfig) -> f32 {
     let external: f32 = ranges
         .iter()
@@ -16,7 +17,7 @@ pub fn reward(ranges: [f32; 3], action: Action, collided: bool, config: &RewardC
     let (forward, turning) = match action {
         Action::Discrete(a) if a.is_turning() => (0.0, 1.0),
         Action::Discrete(_) => (1.0, 0.0),
-        Action::Continuous(a) => (a.gas, 0.0),
+        Action::Continuous(a) => (a.gas, config.continuous_turn_penalty * a.turn.abs()),
     };
     let penalty = if collided {
         config.collision_penalty
@@ -47,6 +48,27 @@ mod tests {
         let config = RewardConfig::default();
         let action = Action::Continuous(ContinuousAction::new(0.9, 0.4));
         assert!((reward(RANGES, action, false, &config) - 2.15).abs() < 1e-6);
+    }
+
+    #[test]
+    fn a_continuous_turn_costs_only_with_the_option() {
+        let circling = Action::Continuous(ContinuousAction::new(-1.0, 1.0));
+        let paper = RewardConfig::default();
+        assert!((reward(RANGES, circling, false, &paper) - 2.75).abs() < 1e-6);
+        let costed = RewardConfig {
+            continuous_turn_penalty: 0.5,
+            ..paper
+        };
+        assert!((reward(RANGES, circling, false, &costed) - 2.25).abs() < 1e-6);
+        assert!(
+            costed.validate().is_ok()
+                && RewardConfig {
+                    continuous_turn_penalty: -0.1,
+                    ..paper
+                }
+                .validate()
+                .is_err()
+        );
     }
 
     #[test]
