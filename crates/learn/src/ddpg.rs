@@ -6,12 +6,12 @@
 use burn::nn::loss::{MseLoss, Reduction};
 use burn::optim::{AdamConfig, GradientsParams, ModuleOptimizer};
 use burn::prelude::*;
-use mdrl_core::{ConfigError, ContinuousAction, FRAME_HEIGHT, FRAME_WIDTH, Rng};
+use mdrl_core::{ConfigError, ContinuousAction, Rng};
 use serde::{Deserialize, Serialize};
 
 use crate::dqn::{trainable, unit_interval};
 use crate::init::seeded_init;
-use crate::networks::{Actor, ActorConfig, Critic, CriticConfig};
+use crate::networks::{Actor, ActorConfig, Critic, CriticConfig, state_input};
 use crate::replay::Batch;
 use crate::soft_update::soft_update;
 
@@ -147,11 +147,7 @@ impl DdpgAgent {
         rng: &mut Rng,
     ) -> (ContinuousAction, ContinuousAction) {
         let clean = self.policy(state);
-        let noisy = ContinuousAction::new(
-            clean.turn + sigma * rng.normal(),
-            clean.gas + sigma * rng.normal(),
-        );
-        (noisy, clean)
+        (explore(clean, sigma, rng), clean)
     }
 
     /// One update of critic and actor on `batch`; returns (critic loss, actor loss).
@@ -265,6 +261,15 @@ impl DdpgAgent {
     }
 }
 
+/// The exploration noise (Algorithm 1, line 48) on an actor's action computed anywhere: by
+/// [`DdpgAgent::act`], or by the same weights on another device (the browser's WebGPU).
+pub fn explore(clean: ContinuousAction, sigma: f32, rng: &mut Rng) -> ContinuousAction {
+    ContinuousAction::new(
+        clean.turn + sigma * rng.normal(),
+        clean.gas + sigma * rng.normal(),
+    )
+}
+
 /// μ(s) of one state through `actor` on `device`.
 pub fn actor_action(
     actor: &Actor,
@@ -272,12 +277,8 @@ pub fn actor_action(
     stack_frames: usize,
     device: &Device,
 ) -> ContinuousAction {
-    let input = Tensor::<4>::from_data(
-        TensorData::new(state.to_vec(), [1, stack_frames, FRAME_HEIGHT, FRAME_WIDTH]),
-        device,
-    );
     let out: Vec<f32> = actor
-        .forward(input)
+        .forward(state_input(state, stack_frames, device))
         .into_data()
         .try_into_vec::<f32>()
         .expect("f32 output");

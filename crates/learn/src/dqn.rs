@@ -9,7 +9,7 @@ use mdrl_core::{ConfigError, DiscreteAction, Rng};
 use serde::{Deserialize, Serialize};
 
 use crate::init::seeded_init;
-use crate::networks::{DqnNet, DqnNetConfig};
+use crate::networks::{DqnNet, DqnNetConfig, state_input};
 use crate::replay::Batch;
 use crate::schedule::linear_schedule;
 use crate::soft_update::soft_update;
@@ -164,12 +164,7 @@ impl DqnAgent {
     /// ε-greedy action (Algorithm 1, line 33), with the Q values it was chosen from.
     pub fn act(&self, state: &[f32], epsilon: f32, rng: &mut Rng) -> (DiscreteAction, [f32; 3]) {
         let q = self.q_values(state);
-        let action = if rng.next_f32() < epsilon {
-            DiscreteAction::ALL[rng.below(3) as usize]
-        } else {
-            greedy(q)
-        };
-        (action, q)
+        (explore(q, epsilon, rng), q)
     }
 
     /// One gradient step on `batch` (Algorithm 1, lines 38 to 40); returns the TD loss.
@@ -264,22 +259,20 @@ pub fn greedy(q: [f32; 3]) -> DiscreteAction {
     DiscreteAction::ALL[best]
 }
 
+/// The ε-greedy choice (Algorithm 1, line 33) from Q values computed anywhere: by
+/// [`DqnAgent::act`], or by the same weights on another device (the browser's WebGPU).
+pub fn explore(q: [f32; 3], epsilon: f32, rng: &mut Rng) -> DiscreteAction {
+    if rng.next_f32() < epsilon {
+        DiscreteAction::ALL[rng.below(3) as usize]
+    } else {
+        greedy(q)
+    }
+}
+
 /// Q values of one state through `net` on `device`.
 pub fn q_values(net: &DqnNet, state: &[f32], stack_frames: usize, device: &Device) -> [f32; 3] {
-    let input = Tensor::<4>::from_data(
-        TensorData::new(
-            state.to_vec(),
-            [
-                1,
-                stack_frames,
-                mdrl_core::FRAME_HEIGHT,
-                mdrl_core::FRAME_WIDTH,
-            ],
-        ),
-        device,
-    );
     let q: Vec<f32> = net
-        .forward(input)
+        .forward(state_input(state, stack_frames, device))
         .into_data()
         .try_into_vec::<f32>()
         .expect("f32 output");

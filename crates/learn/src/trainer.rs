@@ -5,12 +5,12 @@
 
 use burn::prelude::Device;
 use mdrl_core::{
-    Action, Body, BodyError, ConfigError, ContinuousAction, FRAME_LEN, Frame, FrameStack, Pose,
-    Rng, fusion, reward,
+    Action, Body, BodyError, BodyErrorKind, ConfigError, ContinuousAction, FRAME_LEN, Frame,
+    FrameStack, Pose, Rng, fusion, reward,
 };
 
-use crate::ddpg::DdpgAgent;
-use crate::dqn::DqnAgent;
+use crate::ddpg::{self, DdpgAgent};
+use crate::dqn::{self, DqnAgent};
 use crate::metrics::{MetricAccumulator, MetricRecord, Snapshot, StepSample};
 use crate::replay::{Batch, Replay};
 use crate::run_config::{Algorithm, RunConfig};
@@ -227,23 +227,45 @@ impl<B: Body> Trainer<B> {
     pub fn step(&mut self, now_s: f64) -> Result<StepReport, BodyError> {
         // s_t: the short-term memory already holds the frames up to the last sensing.
         self.stack.write_normalized(&mut self.state);
+        let outputs = match &self.agent {
+            Agent::Dqn(agent) => PolicyOutputs::Q(agent.q_values(&self.state)),
+            Agent::Ddpg(agent) => PolicyOutputs::Actor(agent.policy(&self.state)),
+        };
+        self.step_with(outputs, now_s)
+    }
+
+    /// s_t, the state the next step acts on (`[n, 60, 80]` floats, newest frame first), for a
+    /// policy that runs apart from the trainer: the browser's WebGPU forward pass, which reads
+    /// its result back asynchronously, then hands it to [`Trainer::step_with`].
+    pub fn observe(&mut self) -> &[f32] {
+        self.stack.write_normalized(&mut self.state);
+        &self.state
+    }
+
+    /// One pass of the paper's loop from the policy's outputs for [`Trainer::observe`]'s state,
+    /// computed elsewhere: exploration, drive, reward, store and learn are the trainer's, as in
+    /// [`Trainer::step`]. Outputs of the other agent's kind (Q values for a DDPG run, an actor's
+    /// action for a DQN run) are refused before anything moves.
+    pub fn step_with(
+        &mut self,
+        outputs: PolicyOutputs,
+        now_s: f64,
+    ) -> Result<StepReport, BodyError> {
         let exploration = self.exploration();
-        let (action, outputs, stored) = match &self.agent {
-            Agent::Dqn(agent) => {
-                let (a, q) = agent.act(&self.state, exploration, &mut self.rng);
-                (
-                    Action::Discrete(a),
-                    PolicyOutputs::Q(q),
-                    [a.index() as f32, 0.0],
-                )
+        let (action, stored) = match (&self.agent, outputs) {
+            (Agent::Dqn(_), PolicyOutputs::Q(q)) => {
+                let a = dqn::explore(q, exploration, &mut self.rng);
+                (Action::Discrete(a), [a.index() as f32, 0.0])
             }
-            Agent::Ddpg(agent) => {
-                let (a, clean) = agent.act(&self.state, exploration, &mut self.rng);
-                (
-                    Action::Continuous(a),
-                    PolicyOutputs::Actor(clean),
-                    [a.turn, a.gas],
-                )
+            (Agent::Ddpg(_), PolicyOutputs::Actor(clean)) => {
+                let a = ddpg::explore(clean, exploration, &mut self.rng);
+                (Action::Continuous(a), [a.turn, a.gas])
+            }
+            _ => {
+                return Err(BodyError::new(
+                    BodyErrorKind::Protocol,
+                    "policy outputs of the other agent's kind (Q values for DQN, turn and gas for DDPG)",
+                ));
             }
         };
         let before = self.body.pose();

@@ -7,13 +7,15 @@ use burn::module::Module;
 use burn::prelude::Device;
 use burn::store::{ModuleRecord, ModuleSnapshot, SafetensorsStore};
 use burn::tensor::Bytes;
-use mdrl_core::{Action, ConfigError, FusionConfig, MAX_STACK_FRAMES};
+use mdrl_core::{Action, ConfigError, ContinuousAction, FusionConfig, MAX_STACK_FRAMES};
 use serde::{Deserialize, Serialize};
 
 use crate::container::{Container, ContainerError};
 use crate::ddpg::actor_action;
 use crate::dqn::{greedy, q_values};
-use crate::networks::{Actor, ActorConfig, Critic, CriticConfig, DqnNet, DqnNetConfig};
+use crate::networks::{
+    Actor, ActorConfig, Critic, CriticConfig, DqnNet, DqnNetConfig, state_input,
+};
 use crate::run_config::{Algorithm, RunConfig};
 use crate::trainer::{Agent, PolicyOutputs};
 
@@ -243,6 +245,42 @@ impl Policy {
                 (Action::Continuous(a), PolicyOutputs::Actor(a))
             }
         }
+    }
+
+    /// The policy's outputs for a state, read back without blocking: what a device whose
+    /// results arrive asynchronously needs (WebGPU in a browser, where a blocking read is
+    /// impossible). On flex it gives what [`Policy::act`] gives.
+    pub async fn outputs_async(&self, state: &[f32]) -> Result<PolicyOutputs, WeightsError> {
+        let input = state_input(state, self.header.stack_frames, &self.device);
+        let output = match &self.net {
+            PolicyNet::Dqn(net) => net.forward(input),
+            PolicyNet::Ddpg(actor, _) => actor.forward(input),
+        };
+        let values = output
+            .into_data_async()
+            .await
+            .map_err(|e| WeightsError(format!("reading the policy's outputs: {e:?}")))?
+            .try_into_vec::<f32>()
+            .map_err(|e| WeightsError(format!("the policy's outputs: {e:?}")))?;
+        Ok(match (&self.net, values.as_slice()) {
+            (PolicyNet::Dqn(_), &[left, right, forward]) => {
+                PolicyOutputs::Q([left, right, forward])
+            }
+            (PolicyNet::Ddpg(..), &[turn, gas]) => {
+                PolicyOutputs::Actor(ContinuousAction::new(turn, gas))
+            }
+            (_, other) => {
+                return Err(WeightsError(format!(
+                    "the policy gave {} outputs for one state",
+                    other.len()
+                )));
+            }
+        })
+    }
+
+    /// The device the networks live on.
+    pub fn device(&self) -> &Device {
+        &self.device
     }
 }
 

@@ -1,5 +1,6 @@
-//! The trainer over the simulator: smoke runs of both agents in every shipped world, and a
-//! checkpoint that continues a run exactly.
+//! The trainer over the simulator: smoke runs of both agents in every shipped world, a
+//! checkpoint that continues a run exactly, and steps from a policy run apart from the trainer
+//! (the browser's WebGPU path) that are the trainer's own steps.
 
 use mdrl_core::Body;
 use mdrl_learn::{Algorithm, RunConfig, Trainer, cpu_device};
@@ -140,4 +141,67 @@ fn header() -> mdrl_learn::WeightsHeader {
         preset: "dqn-n8".into(),
         fusion: Default::default(),
     }
+}
+
+/// What a step reports that the outside policy path must reproduce.
+fn trace(report: &mdrl_learn::StepReport) -> String {
+    format!(
+        "{:?} {:?} {} {} {:?}",
+        report.action, report.outputs, report.reward, report.collided, report.pose
+    )
+}
+
+/// The browser's WebGPU path: the state from `observe`, the policy's outputs computed apart
+/// from the trainer (here by an exported `Policy`, read back through `outputs_async`), then
+/// `step_with`. It must take the very steps `step` takes, learning included, for both agents.
+#[test]
+fn stepping_with_outside_outputs_is_stepping() {
+    use std::pin::pin;
+    use std::task::{Context, Poll, Waker};
+
+    for preset in ["dqn-n1", "ddpg"] {
+        let config = small(preset, "simple");
+        let mut inside = Trainer::new(config.clone(), body("simple", 3), &cpu_device()).unwrap();
+        let mut outside = Trainer::new(config, body("simple", 3), &cpu_device()).unwrap();
+        for step in 0..60 {
+            let expected = inside.step(0.0).unwrap();
+            // The policy as exported after the same updates, so acting and learning stay equal.
+            let policy = mdrl_learn::Policy::from_agent(
+                outside.agent(),
+                mdrl_learn::WeightsHeader {
+                    algorithm: outside.config().algorithm,
+                    stack_frames: outside.config().memory.stack_frames,
+                    ..header()
+                },
+                &cpu_device(),
+            );
+            let state = outside.observe().to_vec();
+            // flex answers at once: one poll gives the outputs.
+            let mut read = pin!(policy.outputs_async(&state));
+            let Poll::Ready(outputs) = read.as_mut().poll(&mut Context::from_waker(Waker::noop()))
+            else {
+                panic!("flex's read-back is immediate");
+            };
+            let got = outside.step_with(outputs.unwrap(), 0.0).unwrap();
+            assert_eq!(trace(&got), trace(&expected), "{preset}, step {step}");
+        }
+        assert_eq!(outside.body().pose(), inside.body().pose(), "{preset}");
+    }
+}
+
+#[test]
+fn outputs_of_the_other_agent_are_refused_before_anything_moves() {
+    let mut dqn =
+        Trainer::new(small("dqn-n1", "simple"), body("simple", 3), &cpu_device()).unwrap();
+    let before = dqn.body().pose();
+    let actor = mdrl_core::ContinuousAction::new(0.0, 1.0);
+    let refused = dqn.step_with(mdrl_learn::PolicyOutputs::Actor(actor), 0.0);
+    assert!(refused.is_err(), "an actor's action given to a DQN run");
+    assert_eq!(dqn.steps(), 0);
+    assert_eq!(dqn.body().pose(), before);
+
+    let mut ddpg = Trainer::new(small("ddpg", "simple"), body("simple", 3), &cpu_device()).unwrap();
+    let refused = ddpg.step_with(mdrl_learn::PolicyOutputs::Q([0.0, 0.0, 1.0]), 0.0);
+    assert!(refused.is_err(), "Q values given to a DDPG run");
+    assert_eq!(ddpg.steps(), 0);
 }
