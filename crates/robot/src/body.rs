@@ -559,12 +559,11 @@ fn check_hazards(state: &mut State, now: Duration) {
         || (now_hazards[1] && !state.hazards[1])
         || (now_hazards[2] && !state.hazards[2]);
     if rising {
-        let left = if now_hazards[2] {
-            Twist::STOP
+        if now_hazards[2] {
+            state.host.set_command(now, Twist::STOP);
         } else {
-            state.host.command_in_force(now).turn_in_place()
-        };
-        state.host.set_command(now, left);
+            state.host.block_forward();
+        }
         state.urgent = true;
         state.hazard_latch = true;
         state.hazard_stops += 1;

@@ -98,9 +98,10 @@ impl KobukiHost {
         self.watchdog.command(now, twist);
     }
 
-    /// The command in force at `now`: the last one while fresh, stop once it is stale.
-    pub fn command_in_force(&self, now: Duration) -> Twist {
-        self.watchdog.output(now)
+    /// Keeps only the turn of the command in force (a bumper or cliff ahead); see
+    /// [`CommandWatchdog::block_forward`].
+    pub fn block_forward(&mut self) {
+        self.watchdog.block_forward();
     }
 
     /// The BaseControl to send at `now`: the last command while fresh, stop once it is older

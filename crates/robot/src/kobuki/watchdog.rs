@@ -41,6 +41,15 @@ impl CommandWatchdog {
         self.last = Some((now, twist));
     }
 
+    /// Drops the forward part of the command in force and keeps its turn, in place (a hazard
+    /// ahead), without making it any fresher: it still goes stale when the policy's command
+    /// would have.
+    pub fn block_forward(&mut self) {
+        if let Some((at, twist)) = self.last {
+            self.last = Some((at, twist.turn_in_place()));
+        }
+    }
+
     /// Whether the last command has gone stale at `now` (or none ever came). A command is
     /// fresh for exactly `timeout`: stale once strictly more time has passed. A `now` earlier
     /// than the command counts as no time passed.
@@ -68,6 +77,25 @@ impl CommandWatchdog {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn blocking_forward_keeps_the_turn_and_the_deadline() {
+        let mut w = CommandWatchdog::new(Duration::from_millis(600));
+        w.block_forward();
+        assert_eq!(
+            w.output(Duration::ZERO),
+            Twist::STOP,
+            "nothing to block yet"
+        );
+        w.command(Duration::from_millis(100), Twist::new(0.2, 0.8));
+        w.block_forward();
+        assert_eq!(w.output(Duration::from_millis(650)), Twist::new(0.0, 0.8));
+        assert_eq!(
+            w.output(Duration::from_millis(701)),
+            Twist::STOP,
+            "stale when the policy's command would have been"
+        );
+    }
 
     fn ms(n: u64) -> Duration {
         Duration::from_millis(n)
