@@ -35,14 +35,14 @@ step "wasm tests in headless Chromium: golden digest, the shipped policy acts"
 CHROMEDRIVER=$(command -v chromedriver) \
   cargo test --target wasm32-unknown-unknown --profile web -p mdrl-web --test browser
 
-step "browser bundle"
+step "browser bundles: the page's (flex) and the WebGPU one (burn's wgpu backend)"
+# The WebGPU bundle is mdrl-learn built with its `wgpu` feature, so this also checks that the
+# optional wgpu backend compiles. The native build of it (`cargo check -p mdrl --features
+# wgpu`) takes 7 more minutes and is left out to keep CI under 45 (docs/BENCHMARKS.md, CI).
 bash scripts/build_web.sh
 
-step "end to end in headless Chromium: the page, the viewer and the dashboard"
+step "end to end in headless Chromium: the page, the viewer, the dashboard, WebGPU"
 cargo build -p mdrl
 node tests/e2e/browser.mjs --out "${CARGO_TARGET_DIR:-target}/e2e"
-
-step "the optional wgpu backend compiles (a GPU is not needed to check it)"
-cargo check -p mdrl --features wgpu
 
 step "all checks passed in $(( $(date +%s) - started )) s"

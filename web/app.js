@@ -1,6 +1,30 @@
 // Wires the page to the wasm API (web/src) and the server's REST API. No simulation,
 // learning or drawing logic lives here: the viewer steps and draws in WebAssembly.
+
 import init, { RobotTrack, Viewer, backend, draw_metric_charts } from "./pkg/mdrl_web.js";
+
+// The policy's backend is chosen at run time. The viewer (simulator, fusion, memory, drawing)
+// always runs in the default bundle (web/pkg/, under 5 MB), whose policy is flex on the CPU,
+// so the robot moves at once. Where the browser offers a WebGPU adapter, the WebGPU bundle
+// (web/pkg-webgpu/, burn's wgpu backend, much larger) loads meanwhile and takes the weights.
+// Then both forward passes are timed on the current state, and the faster one acts: for one
+// state at a time a GPU's read-back can cost more than flex's whole pass. `?backend=webgpu`
+// takes WebGPU whatever the timing; `?backend=cpu` keeps to the CPU.
+const backendAsked = new URLSearchParams(location.search).get("backend") ?? "auto";
+let webgpuModule = null;
+
+async function webgpuBundle() {
+  if (backendAsked === "cpu" || !navigator.gpu) return null;
+  try {
+    if (!(await navigator.gpu.requestAdapter())) return null;
+    const module = await import("./pkg-webgpu/mdrl_web.js");
+    await module.default();
+    return module;
+  } catch (error) {
+    gpuError = `the WebGPU bundle did not load: ${error}`;
+    return null;
+  }
+}
 
 const $ = (id) => document.getElementById(id);
 const canvases = {
@@ -19,16 +43,45 @@ window.mdrl = {
   status: () => viewer.status(),
   modelUrl: () => viewerModel,
   robotPoints: () => robotTrack?.len() ?? 0,
+  // Where the policy's forward pass runs: "webgpu" or "flex", and why not WebGPU if not.
+  backend: () => ({ backend: gpu ? "webgpu" : "flex", asked: backendAsked, times: backendTimes, gpuError }),
+  // Over `n` steps on WebGPU, the largest difference between the GPU's outputs and flex's for
+  // the same state, relative to 1 + |flex's|.
+  compareWithFlex: async (n) => {
+    await idle();
+    let worst = 0;
+    for (let i = 0; i < n; i += 1) {
+      const [v, g] = [viewer, gpu];
+      const state = v.observe();
+      const flex = v.flex_outputs();
+      const onGpu = await g.outputs(state);
+      if (onGpu.length !== flex.length) return Infinity;
+      flex.forEach((f, k) => { worst = Math.max(worst, Math.abs(onGpu[k] - f) / (1 + Math.abs(f))); });
+      await stepOnce();
+    }
+    return worst;
+  },
   // Mean milliseconds of `n` policy steps (sense, fuse, stack, forward, drive).
-  timeSteps: (n) => {
+  timeSteps: async (n) => {
+    await idle();
     const t0 = performance.now();
-    for (let i = 0; i < n; i += 1) stepOnce();
+    for (let i = 0; i < n; i += 1) await stepOnce();
     return (performance.now() - t0) / n;
   },
 };
 
 let viewer = null;
 let viewerModel = null;
+// The policy on WebGPU (a GpuPolicy of the viewer's weights, in the WebGPU bundle), or null:
+// the viewer's own flex.
+let gpu = null;
+let gpuError = null;
+// The last timing of both forward passes: { flexMs, webgpuMs }.
+let backendTimes = null;
+// Counts the viewers started, so a GPU policy loaded for an older one is dropped.
+let viewerGeneration = 0;
+// A step on WebGPU awaits its read-back; no second step starts meanwhile.
+let stepping = null;
 let playing = true;
 let stepCredit = 0;
 let lastFrame = performance.now();
@@ -63,12 +116,62 @@ async function weights(url) {
 async function startViewer() {
   const worldText = await world($("world").value);
   const bytes = await weights($("model").value);
+  await idle();
   viewer?.free();
   viewer = new Viewer(worldText, bytes, BigInt($("seed").value || 0));
+  gpu?.free();
+  gpu = null;
+  viewerGeneration += 1;
+  attachWebgpu(bytes, viewerGeneration); // in the background: flex acts meanwhile
   viewerModel = $("model").value;
   viewer.set_epsilon(Number($("epsilon").value));
   $("stack-canvas").width = viewer.stack_frames() * 84;
   say("");
+}
+
+// Moves the viewer's forward pass to WebGPU where the browser has it: loads the WebGPU bundle
+// once, the weights onto the GPU, then hands the policy to the stepping (the reason it could
+// not is kept in gpuError and shown in the status).
+async function attachWebgpu(bytes, generation) {
+  webgpuModule ??= webgpuBundle();
+  const module = await webgpuModule;
+  if (!module) return;
+  try {
+    const policy = await module.gpu_policy(bytes);
+    await idle();
+    if (generation !== viewerGeneration) {
+      policy.free();
+      return;
+    }
+    gpuError = null;
+    const faster = await webgpuIsFaster(policy);
+    if (generation !== viewerGeneration || !(faster || backendAsked === "webgpu")) {
+      policy.free();
+      return;
+    }
+    gpu = policy;
+  } catch (error) {
+    gpuError = String(error);
+  }
+}
+
+// Times five forward passes of each backend on the viewer's current state (after one on the GPU
+// to compile its kernels) and says whether WebGPU was faster.
+async function webgpuIsFaster(policy) {
+  const state = viewer.observe();
+  const flexStart = performance.now();
+  for (let i = 0; i < 5; i += 1) viewer.flex_outputs();
+  const flexMs = (performance.now() - flexStart) / 5;
+  await policy.outputs(state);
+  const gpuStart = performance.now();
+  for (let i = 0; i < 5; i += 1) await policy.outputs(state);
+  backendTimes = { flexMs, webgpuMs: (performance.now() - gpuStart) / 5 };
+  return backendTimes.webgpuMs < backendTimes.flexMs;
+}
+
+// Waits for a step in flight (on WebGPU) to finish.
+async function idle() {
+  while (stepping) await stepping;
 }
 
 async function fillSelectors() {
@@ -106,7 +209,7 @@ function drawViewer() {
     ["reward", s.reward?.toFixed(3) ?? "–"],
     ["coverage", `${s.coverage.toFixed(1)} %`],
     ["collisions", s.collisions],
-    ["policy step", stats.stepMsMean ? `${stats.stepMsMean.toFixed(2)} ms (${backend()})` : backend()],
+    ["policy step", stats.stepMsMean ? `${stats.stepMsMean.toFixed(2)} ms (${backendName()})` : backendName()],
   ];
   $("status").replaceChildren(...rows.flatMap(([k, v]) => {
     const dt = document.createElement("dt");
@@ -117,9 +220,33 @@ function drawViewer() {
   }));
 }
 
+function backendName() {
+  const times = backendTimes
+    ? ` (one forward pass: WebGPU ${backendTimes.webgpuMs.toFixed(1)} ms, flex ${backendTimes.flexMs.toFixed(1)} ms)` : "";
+  if (gpu) return `wgpu on WebGPU for the forward pass, flex for the rest${times}`;
+  return gpuError ? `${backend()}; WebGPU failed: ${gpuError}` : `${backend()}${times}`;
+}
+
+// One step. On flex it is done when this returns; on WebGPU it returns the promise of the
+// step, which reads the forward pass back asynchronously (a browser cannot block on the GPU).
 function stepOnce() {
-  const t0 = performance.now();
-  viewer.step(t0);
+  if (!gpu) {
+    const t0 = performance.now();
+    stepTaken(t0, () => viewer.step(t0));
+    return null;
+  }
+  const [v, g, t0] = [viewer, gpu, performance.now()];
+  stepping = g.outputs(v.observe()).then((outputs) => {
+    // The viewer may have been replaced (another world or model) while the GPU worked.
+    if (v === viewer) stepTaken(t0, () => v.step_with(outputs, t0));
+  }).finally(() => {
+    stepping = null;
+  });
+  return stepping;
+}
+
+function stepTaken(t0, step) {
+  step();
   const ms = performance.now() - t0;
   stats.steps += 1;
   stats.lastStepMs = ms;
@@ -128,32 +255,40 @@ function stepOnce() {
 }
 
 // Each animation frame runs what the speed asks for, within a time budget, then draws and
-// yields to the browser, so the page stays responsive at any speed.
+// yields to the browser, so the page stays responsive at any speed. Steps on WebGPU run on
+// across frames, one read-back at a time, within the same budget.
 function frame(now) {
   const elapsed = Math.min(now - lastFrame, 250);
   lastFrame = now;
-  if (viewer && playing) {
-    try {
-      const speed = $("speed").value;
-      const budgetEnd = performance.now() + 12;
-      if (speed === "fastest") {
-        do stepOnce(); while (performance.now() < budgetEnd);
-      } else {
-        stepCredit += (elapsed / 1000) * Number(speed);
-        while (stepCredit >= 1 && performance.now() < budgetEnd) {
-          stepOnce();
-          stepCredit -= 1;
-        }
-        stepCredit = Math.min(stepCredit, 1);
-      }
-    } catch (error) {
+  if (viewer && playing && !stepping) {
+    runDueSteps(elapsed).catch((error) => {
       playing = false;
       $("play").textContent = "Play";
       say(String(error));
-    }
+    });
   }
   drawViewer();
   requestAnimationFrame(frame);
+}
+
+async function runDueSteps(elapsed) {
+  const speed = $("speed").value;
+  const budgetEnd = performance.now() + 12;
+  if (speed === "fastest") {
+    // A flex step is done when stepOnce returns (null), so flex steps stay in the frame.
+    do {
+      const pending = stepOnce();
+      if (pending) await pending;
+    } while (performance.now() < budgetEnd && playing);
+  } else {
+    stepCredit += (elapsed / 1000) * Number(speed);
+    while (stepCredit >= 1 && performance.now() < budgetEnd && playing) {
+      const pending = stepOnce();
+      if (pending) await pending;
+      stepCredit -= 1;
+    }
+    stepCredit = Math.min(stepCredit, 1);
+  }
 }
 
 function on(id, event, handler) {
@@ -170,10 +305,11 @@ on("play", "click", () => {
   playing = !playing;
   $("play").textContent = playing ? "Pause" : "Play";
 });
-on("step", "click", () => {
+on("step", "click", async () => {
   playing = false;
   $("play").textContent = "Play";
-  stepOnce();
+  await idle();
+  await stepOnce();
 });
 on("epsilon", "input", () => {
   $("epsilon-value").textContent = Number($("epsilon").value).toFixed(2);

@@ -1,9 +1,12 @@
 // End-to-end test of the page in headless Chromium (Debian's, driven by playwright-core):
 // start `mdrl serve` on a free port with a temporary data dir, open the page, and check that
 // the robot moves, that its path grows, that switching world and model works, and that a run
-// started from the dashboard shows progress and finishes. No error or warning may reach the
-// browser console. Saves a screenshot, and writes what it measured (first move after load,
-// policy step time, bundle size) to OUT/browser-perf.json for docs/BENCHMARKS.md.
+// started from the dashboard shows progress and finishes. Then, in a Chromium that offers
+// WebGPU (SwiftShader's adapter, through --enable-unsafe-webgpu), that the page moves the
+// policy's forward pass to WebGPU and the robot goes on exploring. No error or warning may
+// reach the browser console. Saves screenshots, and writes what it measured (first move after
+// load, policy step time on flex and on WebGPU, bundle sizes) to OUT/browser-perf.json for
+// docs/BENCHMARKS.md.
 //
 //   node tests/e2e/browser.mjs [--mdrl PATH] [--out DIR]
 //
@@ -47,6 +50,64 @@ async function startServer(data) {
   return { server, url };
 }
 
+// The page in a Chromium with a WebGPU adapter (SwiftShader: WebGPU on the CPU, as this
+// machine has no GPU): the forward pass moves to WebGPU and the robot keeps exploring.
+async function webgpuPhase() {
+  const gpuBrowser = await chromium.launch({
+    executablePath: process.env.CHROMIUM ?? "/usr/bin/chromium",
+    headless: true,
+    args: ["--no-sandbox", "--enable-unsafe-webgpu", "--disable-background-networking",
+      "--disable-component-update", "--disable-sync", "--no-first-run"],
+  });
+  try {
+    const page = await gpuBrowser.newPage({ viewport: { width: 1180, height: 1100 } });
+    const console_ = [];
+    page.on("console", (m) => {
+      if (m.type() === "error" || m.type() === "warning") console_.push(`${m.type()}: ${m.text()}`);
+    });
+    page.on("pageerror", (e) => console_.push(`pageerror: ${e.message}`));
+    const wait = (fn, arg, what, timeout = 180_000) =>
+      page.waitForFunction(fn, arg, { timeout }).then(() => true, (e) => { console.log(`  (${what}: ${e.message.split("\n")[0]})`); return false; });
+    // Left to choose, the page times both forward passes and keeps the faster.
+    await page.goto(url);
+    const offered = await page.evaluate(async () => !!(navigator.gpu && await navigator.gpu.requestAdapter()));
+    check(offered, "this Chromium offers a WebGPU adapter");
+    check(await wait(() => window.mdrl?.backend().times || window.mdrl?.backend().gpuError, null, "timing"),
+      "the page times the forward pass on WebGPU and on flex");
+    const auto = await page.evaluate(() => window.mdrl.backend());
+    check(auto.times && (auto.backend === "webgpu") === (auto.times.webgpuMs < auto.times.flexMs),
+      `the faster acts (${auto.backend}; WebGPU ${auto.times?.webgpuMs.toFixed(1)} ms, flex ${auto.times?.flexMs.toFixed(1)} ms)`);
+
+    // Asked for WebGPU, the page runs every forward pass there.
+    await page.goto(`${url}/?backend=webgpu`);
+    const onGpu = await wait(() => window.mdrl?.backend().backend === "webgpu" || window.mdrl?.backend().gpuError,
+      null, "WebGPU policy");
+    const backend = await page.evaluate(() => window.mdrl.backend());
+    check(onGpu && backend.backend === "webgpu", `the policy's forward pass moves to WebGPU${backend.gpuError ? ": " + backend.gpuError : ""}`);
+    const readyMs = await page.evaluate(() => performance.now());
+    const dqnDiff = await page.evaluate(() => window.mdrl.compareWithFlex(20));
+    check(dqnDiff <= 1e-3, `on WebGPU the DQN's Q values equal flex's (largest relative difference ${dqnDiff.toExponential(2)})`);
+    const a = await page.evaluate(() => JSON.parse(window.mdrl.status()));
+    check(await wait((n) => JSON.parse(window.mdrl.status()).path_points > n + 10, a.path_points, "path on WebGPU"),
+      "on WebGPU the robot moves and its path grows");
+    const stepMs = await page.evaluate(() => window.mdrl.timeSteps(50));
+    check((await page.evaluate(() => window.mdrl.backend())).backend === "webgpu", "the steps timed ran on WebGPU");
+    await page.screenshot({ path: join(out, "viewer-webgpu.png") });
+    // The other shipped model, the DDPG actor, on WebGPU too.
+    const ddpg = await page.$$eval("#model option", (os) => os.map((o) => o.value).find((v) => v.includes("ddpg")));
+    await page.selectOption("#model", ddpg);
+    check(await wait((v) => window.mdrl.modelUrl() === v && window.mdrl.backend().backend === "webgpu", ddpg, "DDPG on WebGPU"),
+      "switching model keeps the forward pass on WebGPU");
+    const ddpgDiff = await page.evaluate(() => window.mdrl.compareWithFlex(20));
+    check(ddpgDiff <= 1e-3, `on WebGPU the DDPG actor's turn and gas equal flex's (largest relative difference ${ddpgDiff.toExponential(2)})`);
+    check(console_.length === 0, `no console errors or warnings on WebGPU${console_.length ? ": " + console_.join(" | ") : ""}`);
+    return { webgpu_ready_ms: readyMs, webgpu_step_ms: stepMs, webgpu_max_relative_difference: Math.max(dqnDiff, ddpgDiff),
+      forward_pass_ms: auto.times };
+  } finally {
+    await gpuBrowser.close();
+  }
+}
+
 const data = mkdtempSync(join(tmpdir(), "mdrl-e2e-"));
 const { server, url } = await startServer(data);
 const browser = await chromium.launch({
@@ -67,7 +128,9 @@ try {
   const waitFor = (fn, arg, what, timeout = 60_000) =>
     page.waitForFunction(fn, arg, { timeout }).then(() => true, (e) => { console.log(`  (${what}: ${e.message.split("\n")[0]})`); return false; });
 
-  await page.goto(url);
+  // The CPU path, as `?backend=cpu` asks: the page does not look for a WebGPU adapter (in a
+  // Chromium without one, looking makes Chromium itself warn "No available adapters.").
+  await page.goto(`${url}/?backend=cpu`);
   check(await waitFor(() => window.mdrlStats?.steps > 5, null, "first steps"), "a trained policy moves after load");
   const first = await page.evaluate(() => window.mdrlStats.firstMoveMs);
   const a = await status();
@@ -141,10 +204,14 @@ try {
 
   check(console_.length === 0, `no console errors or warnings${console_.length ? ": " + console_.join(" | ") : ""}`);
 
+  const webgpu = await webgpuPhase();
   const bundle = statSync(join(root, "web", "pkg", "mdrl_web_bg.wasm")).size;
-  const perf = { first_move_ms: first, policy_step_ms: stepMs, bundle_bytes: bundle, chromium: browser.version() };
+  const webgpuBundle = statSync(join(root, "web", "pkg-webgpu", "mdrl_web_bg.wasm")).size;
+  const perf = { first_move_ms: first, policy_step_ms: stepMs, bundle_bytes: bundle,
+    webgpu_bundle_bytes: webgpuBundle, ...webgpu, chromium: browser.version() };
   writeFileSync(join(out, "browser-perf.json"), JSON.stringify(perf, null, 2));
   console.log(`measured: first move ${first.toFixed(0)} ms after load, policy step ${stepMs.toFixed(2)} ms, bundle ${(bundle / 1e6).toFixed(2)} MB`);
+  console.log(`measured on WebGPU: forward pass there ${webgpu.webgpu_ready_ms?.toFixed(0)} ms after load, policy step ${webgpu.webgpu_step_ms?.toFixed(2)} ms, bundle ${(webgpuBundle / 1e6).toFixed(2)} MB`);
 } finally {
   await browser.close();
   server.kill("SIGTERM");

@@ -15,14 +15,19 @@ pub mod frames;
 pub mod robot_track;
 pub mod top_down;
 pub mod viewer;
+#[cfg(feature = "webgpu")]
+pub mod webgpu;
 
 pub use robot_track::RobotTrack;
 pub use viewer::Viewer;
+#[cfg(feature = "webgpu")]
+pub use webgpu::{GpuPolicy, gpu_policy};
 
 use wasm_bindgen::prelude::*;
 
-/// The burn backend the policy runs on in this build: flex, burn's pure-Rust CPU backend
-/// (faster than ndarray in wasm, see docs/DECISIONS.md).
+/// The burn backend the viewer's own policy runs on: flex, burn's pure-Rust CPU backend
+/// (faster than ndarray in wasm, see docs/DECISIONS.md). A [`GpuPolicy`] (the `webgpu`
+/// build) runs the forward pass on burn's wgpu backend instead.
 #[wasm_bindgen]
 pub fn backend() -> String {
     "flex (wasm32, simd128)".to_string()

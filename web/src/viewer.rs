@@ -3,8 +3,8 @@
 //! drive, reward), and keeps what the page draws: the path, the collision points, the last
 //! step and the metrics windows so far.
 
-use mdrl_core::{Action, Body, DiscreteAction, Pose};
-use mdrl_learn::{MetricRecord, Policy, PolicyOutputs, StepReport, Trainer};
+use mdrl_core::{Action, Body, ContinuousAction, DiscreteAction, Pose};
+use mdrl_learn::{Algorithm, MetricRecord, Policy, PolicyOutputs, StepReport, Trainer};
 use mdrl_sim::{SimBody, SimConfig, World};
 use wasm_bindgen::prelude::*;
 use web_sys::CanvasRenderingContext2d;
@@ -76,6 +76,35 @@ impl Viewer {
     /// One control step; `now_s` is the page's clock.
     pub fn step_at(&mut self, now_s: f64) -> Result<(), String> {
         let report = self.trainer.step(now_s).map_err(|e| e.to_string())?;
+        self.record(report);
+        Ok(())
+    }
+
+    /// One control step from the policy's outputs computed elsewhere (on WebGPU) for the
+    /// state of [`Viewer::observe`]: 3 Q values for a DQN, turn and gas for a DDPG actor.
+    pub fn step_with_outputs(&mut self, outputs: &[f32], now_s: f64) -> Result<(), String> {
+        let outputs = match (self.policy.header.algorithm, outputs) {
+            (Algorithm::Dqn, &[left, right, forward]) => PolicyOutputs::Q([left, right, forward]),
+            (Algorithm::Ddpg, &[turn, gas]) => {
+                PolicyOutputs::Actor(ContinuousAction::new(turn, gas))
+            }
+            (algorithm, other) => {
+                return Err(format!(
+                    "{} outputs for a {algorithm:?} policy (3 Q values for DQN, turn and gas for DDPG)",
+                    other.len()
+                ));
+            }
+        };
+        let report = self
+            .trainer
+            .step_with(outputs, now_s)
+            .map_err(|e| e.to_string())?;
+        self.record(report);
+        Ok(())
+    }
+
+    /// Keeps what the page draws of a step: the path, a collision point, the metrics window.
+    fn record(&mut self, report: StepReport) {
         let Pose { x, y, .. } = report.pose;
         self.path.push([x, y]);
         if report.collided {
@@ -85,7 +114,6 @@ impl Viewer {
             self.records.push(record.clone());
         }
         self.last = Some(report);
-        Ok(())
     }
 }
 
@@ -151,6 +179,29 @@ impl Viewer {
     /// One control step (0.2 s of robot time); `now_ms` is `performance.now()`.
     pub fn step(&mut self, now_ms: f64) -> Result<(), JsError> {
         self.step_at(now_ms / 1000.0).map_err(js_error("step"))
+    }
+
+    /// The state the next step acts on: the short-term memory as `n` × 60 × 80 floats, newest
+    /// frame first (the input of a `GpuPolicy`).
+    pub fn observe(&mut self) -> Vec<f32> {
+        self.trainer.observe().to_vec()
+    }
+
+    /// The viewer's own policy outputs (flex, on the CPU) for [`Viewer::observe`]'s state: 3 Q
+    /// values or the actor's turn and gas, what a `GpuPolicy` of the same weights must give.
+    pub fn flex_outputs(&mut self) -> Vec<f32> {
+        let state = self.trainer.observe().to_vec();
+        match self.policy.act(&state).1 {
+            PolicyOutputs::Q(q) => q.to_vec(),
+            PolicyOutputs::Actor(a) => vec![a.turn, a.gas],
+        }
+    }
+
+    /// One control step from the policy's outputs for [`Viewer::observe`]'s state, computed
+    /// on WebGPU by a `GpuPolicy` of the same weights; `now_ms` is `performance.now()`.
+    pub fn step_with(&mut self, outputs: &[f32], now_ms: f64) -> Result<(), JsError> {
+        self.step_with_outputs(outputs, now_ms / 1000.0)
+            .map_err(js_error("step"))
     }
 
     /// Forgets the path and the collision points drawn so far (the robot stays where it is).

@@ -1,6 +1,7 @@
 //! wasm-bindgen tests in headless Chromium (`scripts/test.sh` installs Debian's chromium and
 //! chromedriver): the simulator's golden digest holds in the browser build, and the shipped
-//! policy loads and acts there through the same `Viewer` the page uses.
+//! policy loads and acts there through the same `Viewer` the page uses. (The policy on WebGPU is
+//! checked against flex in the page, by the end-to-end test: tests/e2e/browser.mjs.)
 #![cfg(target_arch = "wasm32")]
 
 use mdrl_web::Viewer;
