@@ -7,7 +7,7 @@ use burn::module::Module;
 use burn::prelude::Device;
 use burn::store::{ModuleRecord, ModuleSnapshot, SafetensorsStore};
 use burn::tensor::Bytes;
-use mdrl_core::{Action, ConfigError, ContinuousAction, FusionConfig, MAX_STACK_FRAMES};
+use mdrl_core::{Action, ConfigError, ContinuousAction, FRAME_LEN, FusionConfig, MAX_STACK_FRAMES};
 use serde::{Deserialize, Serialize};
 
 use crate::container::{Container, ContainerError};
@@ -251,6 +251,14 @@ impl Policy {
     /// results arrive asynchronously needs (WebGPU in a browser, where a blocking read is
     /// impossible). On flex it gives what [`Policy::act`] gives.
     pub async fn outputs_async(&self, state: &[f32]) -> Result<PolicyOutputs, WeightsError> {
+        let expected = self.header.stack_frames * FRAME_LEN;
+        if state.len() != expected {
+            return Err(WeightsError(format!(
+                "a state of {} floats, where {} frames of 60 × 80 are {expected}",
+                state.len(),
+                self.header.stack_frames
+            )));
+        }
         let input = state_input(state, self.header.stack_frames, &self.device);
         let output = match &self.net {
             PolicyNet::Dqn(net) => net.forward(input),

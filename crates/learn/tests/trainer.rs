@@ -205,3 +205,27 @@ fn outputs_of_the_other_agent_are_refused_before_anything_moves() {
     assert!(refused.is_err(), "Q values given to a DDPG run");
     assert_eq!(ddpg.steps(), 0);
 }
+
+#[test]
+fn a_state_of_the_wrong_size_is_refused_by_the_outside_policy_path() {
+    use std::pin::pin;
+    use std::task::{Context, Poll, Waker};
+
+    let trainer =
+        Trainer::new(small("dqn-n1", "simple"), body("simple", 3), &cpu_device()).unwrap();
+    let policy = mdrl_learn::Policy::from_agent(
+        trainer.agent(),
+        mdrl_learn::WeightsHeader {
+            stack_frames: 1,
+            ..header()
+        },
+        &cpu_device(),
+    );
+    let short = vec![0.5; 100];
+    let mut read = pin!(policy.outputs_async(&short));
+    let Poll::Ready(outputs) = read.as_mut().poll(&mut Context::from_waker(Waker::noop())) else {
+        panic!("a refusal is immediate");
+    };
+    let message = outputs.unwrap_err().to_string();
+    assert!(message.contains("100 floats"), "{message}");
+}
