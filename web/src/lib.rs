@@ -26,7 +26,7 @@ pub use webgpu::{GpuPolicy, gpu_policy};
 use wasm_bindgen::prelude::*;
 
 /// The burn backend the viewer's own policy runs on: flex, burn's pure-Rust CPU backend
-/// (faster than ndarray in wasm, see docs/DECISIONS.md). A [`GpuPolicy`] (the `webgpu`
+/// (faster than ndarray in wasm, see docs/DECISIONS.md). A `GpuPolicy` (the `webgpu`
 /// build) runs the forward pass on burn's wgpu backend instead.
 #[wasm_bindgen]
 pub fn backend() -> String {
