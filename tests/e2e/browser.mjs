@@ -50,24 +50,37 @@ async function startServer(data) {
   return { server, url };
 }
 
+// Debian's headless Chromium, with `gpuFlag` (--disable-gpu, or --enable-unsafe-webgpu for
+// SwiftShader's WebGPU adapter).
+function launch(gpuFlag) {
+  return chromium.launch({
+    executablePath: process.env.CHROMIUM ?? "/usr/bin/chromium",
+    headless: true,
+    args: ["--no-sandbox", gpuFlag, "--disable-background-networking",
+      "--disable-component-update", "--disable-sync", "--no-first-run"],
+  });
+}
+
+// A page that records every console error and warning, and a wait on something it shows,
+// with a deadline that only fails the check.
+async function watchedPage(browser, defaultTimeout) {
+  const page = await browser.newPage({ viewport: { width: 1180, height: 1100 } });
+  const messages = [];
+  page.on("console", (m) => {
+    if (m.type() === "error" || m.type() === "warning") messages.push(`${m.type()}: ${m.text()}`);
+  });
+  page.on("pageerror", (e) => messages.push(`pageerror: ${e.message}`));
+  const wait = (fn, arg, what, timeout = defaultTimeout) =>
+    page.waitForFunction(fn, arg, { timeout }).then(() => true, (e) => { console.log(`  (${what}: ${e.message.split("\n")[0]})`); return false; });
+  return { page, messages, wait };
+}
+
 // The page in a Chromium with a WebGPU adapter (SwiftShader: WebGPU on the CPU, as this
 // machine has no GPU): the forward pass moves to WebGPU and the robot keeps exploring.
 async function webgpuPhase() {
-  const gpuBrowser = await chromium.launch({
-    executablePath: process.env.CHROMIUM ?? "/usr/bin/chromium",
-    headless: true,
-    args: ["--no-sandbox", "--enable-unsafe-webgpu", "--disable-background-networking",
-      "--disable-component-update", "--disable-sync", "--no-first-run"],
-  });
+  const gpuBrowser = await launch("--enable-unsafe-webgpu");
   try {
-    const page = await gpuBrowser.newPage({ viewport: { width: 1180, height: 1100 } });
-    const console_ = [];
-    page.on("console", (m) => {
-      if (m.type() === "error" || m.type() === "warning") console_.push(`${m.type()}: ${m.text()}`);
-    });
-    page.on("pageerror", (e) => console_.push(`pageerror: ${e.message}`));
-    const wait = (fn, arg, what, timeout = 180_000) =>
-      page.waitForFunction(fn, arg, { timeout }).then(() => true, (e) => { console.log(`  (${what}: ${e.message.split("\n")[0]})`); return false; });
+    const { page, messages: console_, wait } = await watchedPage(gpuBrowser, 180_000);
     // Left to choose, the page times both forward passes and keeps the faster.
     await page.goto(url);
     const offered = await page.evaluate(async () => !!(navigator.gpu && await navigator.gpu.requestAdapter()));
@@ -110,23 +123,10 @@ async function webgpuPhase() {
 
 const data = mkdtempSync(join(tmpdir(), "mdrl-e2e-"));
 const { server, url } = await startServer(data);
-const browser = await chromium.launch({
-  executablePath: process.env.CHROMIUM ?? "/usr/bin/chromium",
-  headless: true,
-  args: ["--no-sandbox", "--disable-gpu", "--disable-background-networking",
-    "--disable-component-update", "--disable-sync", "--no-first-run"],
-});
+const browser = await launch("--disable-gpu");
 try {
-  const page = await browser.newPage({ viewport: { width: 1180, height: 1100 } });
-  const console_ = [];
-  page.on("console", (m) => {
-    if (m.type() === "error" || m.type() === "warning") console_.push(`${m.type()}: ${m.text()}`);
-  });
-  page.on("pageerror", (e) => console_.push(`pageerror: ${e.message}`));
-
+  const { page, messages: console_, wait: waitFor } = await watchedPage(browser, 60_000);
   const status = () => page.evaluate(() => JSON.parse(window.mdrl.status()));
-  const waitFor = (fn, arg, what, timeout = 60_000) =>
-    page.waitForFunction(fn, arg, { timeout }).then(() => true, (e) => { console.log(`  (${what}: ${e.message.split("\n")[0]})`); return false; });
 
   // The CPU path, as `?backend=cpu` asks: the page does not look for a WebGPU adapter (in a
   // Chromium without one, looking makes Chromium itself warn "No available adapters.").
