@@ -3,8 +3,8 @@
 //! drive, reward), and keeps what the page draws: the path, the collision points, the last
 //! step and the metrics windows so far.
 
-use mdrl_core::{Action, Body, ContinuousAction, DiscreteAction, Pose};
-use mdrl_learn::{Algorithm, MetricRecord, Policy, PolicyOutputs, StepReport, Trainer};
+use mdrl_core::{Action, Body, DiscreteAction, Pose};
+use mdrl_learn::{MetricRecord, Policy, PolicyOutputs, StepReport, Trainer};
 use mdrl_sim::{SimBody, SimConfig, World};
 use wasm_bindgen::prelude::*;
 use web_sys::CanvasRenderingContext2d;
@@ -83,18 +83,13 @@ impl Viewer {
     /// One control step from the policy's outputs computed elsewhere (on WebGPU) for the
     /// state of [`Viewer::observe`]: 3 Q values for a DQN, turn and gas for a DDPG actor.
     pub fn step_with_outputs(&mut self, outputs: &[f32], now_s: f64) -> Result<(), String> {
-        let outputs = match (self.policy.header.algorithm, outputs) {
-            (Algorithm::Dqn, &[left, right, forward]) => PolicyOutputs::Q([left, right, forward]),
-            (Algorithm::Ddpg, &[turn, gas]) => {
-                PolicyOutputs::Actor(ContinuousAction::new(turn, gas))
-            }
-            (algorithm, other) => {
-                return Err(format!(
-                    "{} outputs for a {algorithm:?} policy (3 Q values for DQN, turn and gas for DDPG)",
-                    other.len()
-                ));
-            }
-        };
+        let algorithm = self.policy.header.algorithm;
+        let outputs = PolicyOutputs::from_values(algorithm, outputs).ok_or_else(|| {
+            format!(
+                "{} outputs for a {algorithm:?} policy (3 Q values for DQN, turn and gas for DDPG)",
+                outputs.len()
+            )
+        })?;
         let report = self
             .trainer
             .step_with(outputs, now_s)
@@ -191,10 +186,7 @@ impl Viewer {
     /// values or the actor's turn and gas, what a `GpuPolicy` of the same weights must give.
     pub fn flex_outputs(&mut self) -> Vec<f32> {
         let state = self.trainer.observe().to_vec();
-        match self.policy.act(&state).1 {
-            PolicyOutputs::Q(q) => q.to_vec(),
-            PolicyOutputs::Actor(a) => vec![a.turn, a.gas],
-        }
+        self.policy.act(&state).1.values()
     }
 
     /// One control step from the policy's outputs for [`Viewer::observe`]'s state, computed

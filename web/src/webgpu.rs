@@ -11,7 +11,7 @@
 use std::cell::RefCell;
 use std::rc::Rc;
 
-use mdrl_learn::{Device, Policy, PolicyOutputs};
+use mdrl_learn::{Device, Policy};
 use wasm_bindgen::prelude::*;
 
 // A workaround for two faults between cubecl-wgpu 0.11.3 and Chromium 156's WebGPU, where the
@@ -98,11 +98,7 @@ impl GpuPolicy {
                 .outputs_async(&state)
                 .await
                 .map_err(|e| JsError::new(&format!("policy on WebGPU: {e}")))?;
-            let values: Vec<f32> = match outputs {
-                PolicyOutputs::Q(q) => q.to_vec(),
-                PolicyOutputs::Actor(a) => vec![a.turn, a.gas],
-            };
-            Ok(js_sys::Float32Array::from(values.as_slice()).into())
+            Ok(js_sys::Float32Array::from(outputs.values().as_slice()).into())
         })
     }
 }

@@ -38,6 +38,27 @@ pub enum PolicyOutputs {
     Actor(ContinuousAction),
 }
 
+impl PolicyOutputs {
+    /// The outputs as plain numbers: the 3 Q values, or turn and gas (how they cross to and
+    /// from JavaScript).
+    pub fn values(self) -> Vec<f32> {
+        match self {
+            Self::Q(q) => q.to_vec(),
+            Self::Actor(a) => vec![a.turn, a.gas],
+        }
+    }
+
+    /// The outputs of an `algorithm`'s policy from plain numbers, if there are as many as it
+    /// gives (3 for DQN, 2 for DDPG).
+    pub fn from_values(algorithm: Algorithm, values: &[f32]) -> Option<Self> {
+        match (algorithm, values) {
+            (Algorithm::Dqn, &[left, right, forward]) => Some(Self::Q([left, right, forward])),
+            (Algorithm::Ddpg, &[turn, gas]) => Some(Self::Actor(ContinuousAction::new(turn, gas))),
+            _ => None,
+        }
+    }
+}
+
 /// What one step did.
 #[derive(Debug, Clone, PartialEq)]
 pub struct StepReport {

@@ -7,7 +7,7 @@ use burn::module::Module;
 use burn::prelude::Device;
 use burn::store::{ModuleRecord, ModuleSnapshot, SafetensorsStore};
 use burn::tensor::Bytes;
-use mdrl_core::{Action, ConfigError, ContinuousAction, FRAME_LEN, FusionConfig, MAX_STACK_FRAMES};
+use mdrl_core::{Action, ConfigError, FRAME_LEN, FusionConfig, MAX_STACK_FRAMES};
 use serde::{Deserialize, Serialize};
 
 use crate::container::{Container, ContainerError};
@@ -270,19 +270,11 @@ impl Policy {
             .map_err(|e| WeightsError(format!("reading the policy's outputs: {e:?}")))?
             .try_into_vec::<f32>()
             .map_err(|e| WeightsError(format!("the policy's outputs: {e:?}")))?;
-        Ok(match (&self.net, values.as_slice()) {
-            (PolicyNet::Dqn(_), &[left, right, forward]) => {
-                PolicyOutputs::Q([left, right, forward])
-            }
-            (PolicyNet::Ddpg(..), &[turn, gas]) => {
-                PolicyOutputs::Actor(ContinuousAction::new(turn, gas))
-            }
-            (_, other) => {
-                return Err(WeightsError(format!(
-                    "the policy gave {} outputs for one state",
-                    other.len()
-                )));
-            }
+        PolicyOutputs::from_values(self.header.algorithm, &values).ok_or_else(|| {
+            WeightsError(format!(
+                "the policy gave {} outputs for one state",
+                values.len()
+            ))
         })
     }
 
