@@ -12,6 +12,10 @@
 //! stride. Layouts are burn's: input `[batch, in, height, width]`, weight
 //! `[out, in, kernel_h, kernel_w]`, output `[batch, out, out_h, out_w]`, all row-major.
 
+mod space_to_depth;
+
+use space_to_depth::Blocks;
+
 /// The sizes of one convolution.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct ConvShape {
@@ -92,6 +96,9 @@ impl ConvShape {
 pub fn forward(shape: &ConvShape, x: &[f32], weight: &[f32], bias: &[f32], out: &mut [f32]) {
     check(shape, x.len(), weight.len(), out.len());
     assert_eq!(bias.len(), shape.out_channels, "one bias per filter");
+    if let Some(blocks) = Blocks::for_shape(shape) {
+        return blocks.forward(x, weight, bias, out);
+    }
     let (rows, patch, filters) = (shape.rows(), shape.patch(), shape.out_channels);
     let mut cols = Scratch::take(rows * patch);
     im2col(shape, x, &mut cols);
@@ -124,6 +131,9 @@ pub fn weight_grad(
 ) {
     check(shape, x.len(), weight_grad.len(), out_grad.len());
     assert_eq!(bias_grad.len(), shape.out_channels, "one bias per filter");
+    if let Some(blocks) = Blocks::for_shape(shape) {
+        return blocks.weight_grad(x, out_grad, weight_grad, bias_grad);
+    }
     let (rows, patch, filters) = (shape.rows(), shape.patch(), shape.out_channels);
     let mut cols = Scratch::take(rows * patch);
     im2col(shape, x, &mut cols);
@@ -137,6 +147,7 @@ pub fn weight_grad(
         Matrix::new(&by_row, rows, filters, filters, 1),
         &mut transposed,
     );
+
     for (o, row) in weight_grad.chunks_exact_mut(patch).enumerate() {
         for (k, value) in row.iter_mut().enumerate() {
             *value = transposed[k * filters + o];
@@ -198,18 +209,48 @@ fn patch_runs(shape: &ConvShape, p: usize) -> impl Iterator<Item = usize> + '_ {
 }
 
 /// Every patch of the input as a row of `cols` (`[rows, patch]`); the kernel's rows are copied
-/// as contiguous runs.
+/// as contiguous runs. The networks' kernel widths (8, 4, 3) get a copy of fixed length, which
+/// the compiler turns into a few vector moves: a `memcpy` call per run of 8 values made this
+/// copy cost as much as the product it feeds.
 fn im2col(shape: &ConvShape, x: &[f32], cols: &mut [f32]) {
-    let (patch, kw) = (shape.patch(), shape.kernel_w);
-    let per_sample = shape.in_channels * shape.in_h * shape.in_w;
+    match shape.kernel_w {
+        8 => im2col_runs::<8>(shape, x, cols),
+        4 => im2col_runs::<4>(shape, x, cols),
+        3 => im2col_runs::<3>(shape, x, cols),
+        _ => im2col_runs::<0>(shape, x, cols),
+    }
+}
+
+/// [`im2col`] for kernels `KW` wide (`KW = 0`: any width, read from `shape`).
+fn im2col_runs<const KW: usize>(shape: &ConvShape, x: &[f32], cols: &mut [f32]) {
+    let kw = if KW == 0 { shape.kernel_w } else { KW };
+    let (patch, kh, s, w) = (shape.patch(), shape.kernel_h, shape.stride, shape.in_w);
+    let (plane, out_w) = (shape.in_h * w, shape.out_w());
+    let per_sample = shape.in_channels * plane;
     for_each_sample(cols, shape.positions() * patch, |b, sample_cols| {
         let sample = &x[b * per_sample..(b + 1) * per_sample];
         for (p, row) in sample_cols.chunks_exact_mut(patch).enumerate() {
-            for (dst, start) in row.chunks_exact_mut(kw).zip(patch_runs(shape, p)) {
-                dst.copy_from_slice(&sample[start..start + kw]);
+            let corner = (p / out_w) * s * w + (p % out_w) * s;
+            for (c, channel_row) in row.chunks_exact_mut(kh * kw).enumerate() {
+                let origin = c * plane + corner;
+                for (ky, dst) in channel_row.chunks_exact_mut(kw).enumerate() {
+                    let start = origin + ky * w;
+                    copy_run::<KW>(dst, &sample[start..start + kw]);
+                }
             }
         }
     });
+}
+
+/// `dst.copy_from_slice(src)`, as a move of `KW` values where `KW` is known (not 0).
+#[inline(always)]
+fn copy_run<const KW: usize>(dst: &mut [f32], src: &[f32]) {
+    if KW == 0 {
+        dst.copy_from_slice(src);
+    } else {
+        let dst: &mut [f32; KW] = dst.try_into().expect("a run of KW values");
+        *dst = src.try_into().expect("a run of KW values");
+    }
 }
 
 /// The inverse of [`im2col`]: each patch value is added back where it came from.
@@ -236,7 +277,7 @@ fn col2im(shape: &ConvShape, cols: &[f32], x: &mut [f32]) {
 /// layer is 17 MB for a batch of 32: allocating it afresh at every call cost more (in page
 /// faults) than building it. Its contents are whatever the last user left: every kernel here
 /// writes all of a buffer before reading it.
-struct Scratch {
+pub(super) struct Scratch {
     /// Always fully initialised (never truncated), so reuse costs no zeroing.
     buffer: Vec<f32>,
     len: usize,
@@ -247,7 +288,7 @@ std::thread_local! {
 }
 
 impl Scratch {
-    fn take(len: usize) -> Self {
+    pub(super) fn take(len: usize) -> Self {
         let mut buffer = POOL
             .with_borrow_mut(|pool| {
                 let best = (0..pool.len()).max_by_key(|&i| pool[i].len())?;
@@ -283,7 +324,11 @@ impl core::ops::DerefMut for Scratch {
 
 /// Runs `f(sample, chunk)` for each sample's chunk of `data`, on all cores where there are
 /// threads (not in wasm).
-fn for_each_sample(data: &mut [f32], per_sample: usize, f: impl Fn(usize, &mut [f32]) + Sync) {
+pub(super) fn for_each_sample(
+    data: &mut [f32],
+    per_sample: usize,
+    f: impl Fn(usize, &mut [f32]) + Sync,
+) {
     #[cfg(not(target_arch = "wasm32"))]
     {
         use rayon::prelude::*;
@@ -298,7 +343,7 @@ fn for_each_sample(data: &mut [f32], per_sample: usize, f: impl Fn(usize, &mut [
 }
 
 /// A read-only matrix view: `rows × cols`, element (i, j) at `i · row_stride + j · col_stride`.
-struct Matrix<'a> {
+pub(super) struct Matrix<'a> {
     data: &'a [f32],
     rows: usize,
     cols: usize,
@@ -307,7 +352,7 @@ struct Matrix<'a> {
 }
 
 impl<'a> Matrix<'a> {
-    fn new(
+    pub(super) fn new(
         data: &'a [f32],
         rows: usize,
         cols: usize,
@@ -326,15 +371,37 @@ impl<'a> Matrix<'a> {
     }
 }
 
-/// `dst = lhs × rhs`, with `dst` row-major `[lhs.rows, rhs.cols]`.
-fn matmul(lhs: Matrix<'_>, rhs: Matrix<'_>, dst: &mut [f32]) {
+/// How [`matmul`] runs: on every core (where there are threads) or on the calling thread
+/// only, and whether it adds to `dst` or overwrites it.
+#[derive(Clone, Copy)]
+pub(super) struct Product {
+    pub(super) threaded: bool,
+    pub(super) accumulate: bool,
+}
+
+impl Product {
+    /// `dst = lhs × rhs` on every core.
+    pub(super) const PARALLEL: Self = Self {
+        threaded: true,
+        accumulate: false,
+    };
+}
+
+/// `dst = lhs × rhs` on every core, with `dst` row-major `[lhs.rows, rhs.cols]`.
+pub(super) fn matmul(lhs: Matrix<'_>, rhs: Matrix<'_>, dst: &mut [f32]) {
+    matmul_as(Product::PARALLEL, lhs, rhs, dst);
+}
+
+/// `dst = lhs × rhs`, or `dst += lhs × rhs`, run as `how` says.
+pub(super) fn matmul_as(how: Product, lhs: Matrix<'_>, rhs: Matrix<'_>, dst: &mut [f32]) {
     assert_eq!(lhs.cols, rhs.rows, "inner dimensions agree");
     let (m, k, n) = (lhs.rows, lhs.cols, rhs.cols);
     assert_eq!(dst.len(), m * n, "destination size");
-    #[cfg(not(target_arch = "wasm32"))]
-    let parallelism = gemm::Parallelism::Rayon(0);
-    #[cfg(target_arch = "wasm32")]
-    let parallelism = gemm::Parallelism::None;
+    let parallelism = if how.threaded && cfg!(not(target_arch = "wasm32")) {
+        gemm::Parallelism::Rayon(0)
+    } else {
+        gemm::Parallelism::None
+    };
     // SAFETY: the views were checked to lie inside their slices (`Matrix::new`), `dst` holds
     // exactly m × n values written row-major, and nothing else aliases `dst`.
     unsafe {
@@ -345,14 +412,14 @@ fn matmul(lhs: Matrix<'_>, rhs: Matrix<'_>, dst: &mut [f32]) {
             dst.as_mut_ptr(),
             1,
             n as isize,
-            false,
+            how.accumulate,
             lhs.data.as_ptr(),
             lhs.col_stride as isize,
             lhs.row_stride as isize,
             rhs.data.as_ptr(),
             rhs.col_stride as isize,
             rhs.row_stride as isize,
-            0.0,
+            if how.accumulate { 1.0 } else { 0.0 },
             1.0,
             false,
             false,
@@ -410,7 +477,7 @@ mod tests {
             .collect()
     }
 
-    const SHAPES: [ConvShape; 2] = [
+    const SHAPES: [ConvShape; 4] = [
         ConvShape {
             batch: 2,
             in_channels: 3,
@@ -431,7 +498,50 @@ mod tests {
             kernel_w: 2,
             stride: 1,
         },
+        // Kernels of whole strides, on inputs large enough for space-to-depth; the first has
+        // an odd width, so its last column of blocks is partly outside the input.
+        ConvShape {
+            batch: 2,
+            in_channels: 2,
+            in_h: 30,
+            in_w: 33,
+            out_channels: 3,
+            kernel_h: 4,
+            kernel_w: 4,
+            stride: 2,
+        },
+        ConvShape {
+            batch: 2,
+            in_channels: 2,
+            in_h: 30,
+            in_w: 31,
+            out_channels: 3,
+            kernel_h: 3,
+            kernel_w: 3,
+            stride: 3,
+        },
     ];
+
+    /// The last two test shapes, and the DQN's first layer, take the space-to-depth path; the
+    /// first two and the DQN's other layers take im2col.
+    #[test]
+    fn space_to_depth_is_taken_where_it_pays() {
+        let takes = |shape: &ConvShape| Blocks::for_shape(shape).is_some();
+        assert_eq!(SHAPES.map(|s| takes(&s)), [false, false, true, true]);
+        let layer = |in_channels, in_h, in_w, out_channels, kernel, stride| ConvShape {
+            batch: 32,
+            in_channels,
+            in_h,
+            in_w,
+            out_channels,
+            kernel_h: kernel,
+            kernel_w: kernel,
+            stride,
+        };
+        assert!(takes(&layer(8, 60, 80, 32, 8, 4)));
+        assert!(!takes(&layer(32, 14, 19, 64, 4, 2)));
+        assert!(!takes(&layer(64, 6, 8, 64, 3, 1)));
+    }
 
     #[test]
     fn forward_matches_the_definition() {
