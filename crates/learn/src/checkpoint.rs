@@ -4,7 +4,7 @@
 //!
 //! The bytes are written to disk atomically by [`crate::run_dir`] (with the `fs` feature).
 
-use burn::optim::{AdamConfig, ModuleOptimizer};
+use burn::optim::ModuleOptimizer;
 use burn::prelude::Device;
 use burn::tensor::Bytes;
 use mdrl_core::{Body, FRAME_LEN, Frame, FrameStack, Rng};
@@ -63,9 +63,7 @@ fn optimizer_bytes(optimizer: &ModuleOptimizer) -> Vec<u8> {
 }
 
 fn load_optimizer(bytes: &[u8]) -> Result<ModuleOptimizer, CheckpointError> {
-    AdamConfig::new()
-        .with_epsilon(1e-8)
-        .init()
+    crate::fused_adam::adam()
         .from_bytes(Bytes::from_bytes_vec(bytes.to_vec()))
         .map_err(format_error)
 }

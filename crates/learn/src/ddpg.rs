@@ -4,7 +4,7 @@
 //! gradient (paper eq. 4), and move both target networks softly.
 
 use burn::nn::loss::{MseLoss, Reduction};
-use burn::optim::{AdamConfig, GradientsParams, ModuleOptimizer};
+use burn::optim::{GradientsParams, ModuleOptimizer};
 use burn::prelude::*;
 use mdrl_core::{ConfigError, ContinuousAction, Rng};
 use serde::{Deserialize, Serialize};
@@ -123,8 +123,8 @@ impl DdpgAgent {
             actor,
             critic,
             train_device,
-            actor_optimizer: AdamConfig::new().with_epsilon(1e-8).init(),
-            critic_optimizer: AdamConfig::new().with_epsilon(1e-8).init(),
+            actor_optimizer: crate::fused_adam::adam(),
+            critic_optimizer: crate::fused_adam::adam(),
         }
     }
 
@@ -241,10 +241,7 @@ impl DdpgAgent {
     pub fn start_from(&mut self, actor: Actor, critic: Critic) {
         self.restore(
             (actor.clone(), critic.clone(), actor, critic),
-            (
-                AdamConfig::new().with_epsilon(1e-8).init(),
-                AdamConfig::new().with_epsilon(1e-8).init(),
-            ),
+            (crate::fused_adam::adam(), crate::fused_adam::adam()),
         );
     }
 

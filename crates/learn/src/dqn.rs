@@ -3,7 +3,7 @@
 //! regress Q(s, a) onto r + γ · max Q′(s′, ·) and move the target network softly.
 
 use burn::nn::loss::{HuberLossConfig, MseLoss, Reduction};
-use burn::optim::{AdamConfig, GradientsParams, ModuleOptimizer};
+use burn::optim::{GradientsParams, ModuleOptimizer};
 use burn::prelude::*;
 use mdrl_core::{ConfigError, DiscreteAction, Rng};
 use serde::{Deserialize, Serialize};
@@ -147,7 +147,7 @@ impl DqnAgent {
             device: device.clone(),
             online,
             target,
-            optimizer: AdamConfig::new().with_epsilon(1e-8).init(),
+            optimizer: crate::fused_adam::adam(),
         }
     }
 
@@ -233,7 +233,7 @@ impl DqnAgent {
     pub fn start_from(&mut self, net: DqnNet) {
         self.target = net.valid();
         self.online = trainable(self.blank_network(&self.train_device), &net);
-        self.optimizer = AdamConfig::new().with_epsilon(1e-8).init();
+        self.optimizer = crate::fused_adam::adam();
     }
 
     /// A blank network of this agent's shape on `device`, to load records into.

@@ -11,6 +11,7 @@ pub mod container;
 pub mod ddpg;
 pub mod dqn;
 pub mod fast_conv;
+pub mod fused_adam;
 pub mod init;
 #[cfg(feature = "fs")]
 pub mod job;
