@@ -198,14 +198,19 @@ fn rows_by_filter(shape: &ConvShape, out_grad: &[f32]) -> Scratch {
     by_row
 }
 
-/// Where, in one sample of the input, each kernel-row run of patch `p` starts: one offset per
-/// (channel, ky), in patch order; each run is `kernel_w` contiguous values.
-fn patch_runs(shape: &ConvShape, p: usize) -> impl Iterator<Item = usize> + '_ {
-    let (oy, ox) = (p / shape.out_w(), p % shape.out_w());
-    let (s, plane) = (shape.stride, shape.in_h * shape.in_w);
-    (0..shape.in_channels).flat_map(move |c| {
-        (0..shape.kernel_h).map(move |ky| c * plane + (oy * s + ky) * shape.in_w + ox * s)
-    })
+/// Calls `f(run, start)` for each kernel-row run of patch `p`, in patch order: run number
+/// `run` (one per channel and kernel row) is the `kernel_w` values of one sample of the input
+/// from `start` on.
+#[inline(always)]
+fn for_each_run(shape: &ConvShape, p: usize, mut f: impl FnMut(usize, usize)) {
+    let (w, s, out_w) = (shape.in_w, shape.stride, shape.out_w());
+    let plane = shape.in_h * w;
+    let corner = (p / out_w) * s * w + (p % out_w) * s;
+    for c in 0..shape.in_channels {
+        for ky in 0..shape.kernel_h {
+            f(c * shape.kernel_h + ky, c * plane + corner + ky * w);
+        }
+    }
 }
 
 /// Every patch of the input as a row of `cols` (`[rows, patch]`); the kernel's rows are copied
@@ -223,21 +228,14 @@ fn im2col(shape: &ConvShape, x: &[f32], cols: &mut [f32]) {
 
 /// [`im2col`] for kernels `KW` wide (`KW = 0`: any width, read from `shape`).
 fn im2col_runs<const KW: usize>(shape: &ConvShape, x: &[f32], cols: &mut [f32]) {
-    let kw = if KW == 0 { shape.kernel_w } else { KW };
-    let (patch, kh, s, w) = (shape.patch(), shape.kernel_h, shape.stride, shape.in_w);
-    let (plane, out_w) = (shape.in_h * w, shape.out_w());
-    let per_sample = shape.in_channels * plane;
+    let (patch, kw) = (shape.patch(), shape.kernel_w);
+    let per_sample = shape.in_channels * shape.in_h * shape.in_w;
     for_each_sample(cols, shape.positions() * patch, |b, sample_cols| {
         let sample = &x[b * per_sample..(b + 1) * per_sample];
         for (p, row) in sample_cols.chunks_exact_mut(patch).enumerate() {
-            let corner = (p / out_w) * s * w + (p % out_w) * s;
-            for (c, channel_row) in row.chunks_exact_mut(kh * kw).enumerate() {
-                let origin = c * plane + corner;
-                for (ky, dst) in channel_row.chunks_exact_mut(kw).enumerate() {
-                    let start = origin + ky * w;
-                    copy_run::<KW>(dst, &sample[start..start + kw]);
-                }
-            }
+            for_each_run(shape, p, |run, start| {
+                copy_run::<KW>(&mut row[run * kw..][..kw], &sample[start..start + kw]);
+            });
         }
     });
 }
@@ -255,22 +253,41 @@ fn copy_run<const KW: usize>(dst: &mut [f32], src: &[f32]) {
 
 /// The inverse of [`im2col`]: each patch value is added back where it came from.
 fn col2im(shape: &ConvShape, cols: &[f32], x: &mut [f32]) {
+    match shape.kernel_w {
+        8 => col2im_runs::<8>(shape, cols, x),
+        4 => col2im_runs::<4>(shape, cols, x),
+        3 => col2im_runs::<3>(shape, cols, x),
+        _ => col2im_runs::<0>(shape, cols, x),
+    }
+}
+
+/// [`col2im`] for kernels `KW` wide (`KW = 0`: any width).
+fn col2im_runs<const KW: usize>(shape: &ConvShape, cols: &[f32], x: &mut [f32]) {
     let (patch, kw, positions) = (shape.patch(), shape.kernel_w, shape.positions());
-    for_each_sample(
-        x,
-        shape.in_channels * shape.in_h * shape.in_w,
-        |b, sample| {
-            sample.fill(0.0);
-            let sample_cols = &cols[b * positions * patch..(b + 1) * positions * patch];
-            for (p, row) in sample_cols.chunks_exact(patch).enumerate() {
-                for (run, start) in row.chunks_exact(kw).zip(patch_runs(shape, p)) {
-                    for (dst, v) in sample[start..start + kw].iter_mut().zip(run) {
-                        *dst += v;
-                    }
-                }
-            }
-        },
-    );
+    let per_sample = shape.in_channels * shape.in_h * shape.in_w;
+    for_each_sample(x, per_sample, |b, sample| {
+        sample.fill(0.0);
+        let sample_cols = &cols[b * positions * patch..(b + 1) * positions * patch];
+        for (p, row) in sample_cols.chunks_exact(patch).enumerate() {
+            for_each_run(shape, p, |run, start| {
+                add_run::<KW>(&mut sample[start..start + kw], &row[run * kw..][..kw]);
+            });
+        }
+    });
+}
+
+/// `dst += src`, element by element, at a fixed length where `KW` is known (not 0).
+#[inline(always)]
+fn add_run<const KW: usize>(dst: &mut [f32], src: &[f32]) {
+    if KW == 0 {
+        dst.iter_mut().zip(src).for_each(|(d, v)| *d += v);
+    } else {
+        let dst: &mut [f32; KW] = dst.try_into().expect("a run of KW values");
+        let src: &[f32; KW] = src.try_into().expect("a run of KW values");
+        for (d, v) in dst.iter_mut().zip(src) {
+            *d += v;
+        }
+    }
 }
 
 /// A work buffer from a per-thread pool, given back when dropped. The patch matrix of the first
@@ -498,8 +515,9 @@ mod tests {
             kernel_w: 2,
             stride: 1,
         },
-        // Kernels of whole strides, on inputs large enough for space-to-depth; the first has
-        // an odd width, so its last column of blocks is partly outside the input.
+        // Kernels of whole strides, on inputs large enough for space-to-depth; the input's
+        // width (first) or height (second) is no whole number of strides, so the last column
+        // or row of blocks is partly outside it.
         ConvShape {
             batch: 2,
             in_channels: 2,
@@ -513,8 +531,8 @@ mod tests {
         ConvShape {
             batch: 2,
             in_channels: 2,
-            in_h: 30,
-            in_w: 31,
+            in_h: 31,
+            in_w: 30,
             out_channels: 3,
             kernel_h: 3,
             kernel_w: 3,

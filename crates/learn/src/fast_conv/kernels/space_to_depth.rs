@@ -95,31 +95,35 @@ impl Blocks {
         }
     }
 
-    /// [`Self::space_to_depth`] for a stride of `S` (`S = 0`: any, read from the shape). Each
-    /// cell gets, for every channel and block row, a run of `S` consecutive input values.
+    /// [`Self::space_to_depth`] for a stride of `S` (`S = 0`: any, read from the shape). Reads
+    /// the input row by row: each row's blocks of `S` values go to consecutive cells.
     fn space_to_depth_runs<const S: usize>(&self, x: &[f32]) -> Scratch {
         let s = if S == 0 { self.shape.stride } else { S };
         let depth = self.depth();
         let (h, w) = (self.shape.in_h, self.shape.in_w);
         let per_sample = self.shape.in_channels * h * w;
+        let tiles_exactly = h % s == 0 && w % s == 0;
         let mut z = Scratch::take(self.z_len());
         let (samples, tail) = z.split_at_mut(self.rows() * depth);
         tail.fill(0.0);
         for_each_sample(samples, self.cells() * depth, |b, z_b| {
+            if !tiles_exactly {
+                z_b.fill(0.0); // the cells past the input's edge
+            }
             let x_b = &x[b * per_sample..(b + 1) * per_sample];
-            for (cell, values) in z_b.chunks_exact_mut(depth).enumerate() {
-                let (y0, x0) = ((cell / self.z_w) * s, (cell % self.z_w) * s);
-                for (run, dst) in values.chunks_exact_mut(s).enumerate() {
-                    let (c, iy) = (run / s, y0 + run % s);
-                    let start = (c * h + iy) * w + x0;
-                    if iy < h && x0 + s <= w {
-                        super::copy_run::<S>(dst, &x_b[start..start + s]);
-                    } else {
-                        for (px, value) in dst.iter_mut().enumerate() {
-                            let inside = iy < h && x0 + px < w;
-                            *value = if inside { x_b[start + px] } else { 0.0 };
-                        }
-                    }
+            for (row_index, row) in x_b.chunks_exact(w).enumerate() {
+                let (c, iy) = (row_index / h, row_index % h);
+                let first_cell = (iy / s) * self.z_w;
+                let within_cell = (c * s + iy % s) * s;
+                let mut blocks = row.chunks_exact(s);
+                for (bx, block) in blocks.by_ref().enumerate() {
+                    let start = (first_cell + bx) * depth + within_cell;
+                    super::copy_run::<S>(&mut z_b[start..start + s], block);
+                }
+                let partial = blocks.remainder();
+                if !partial.is_empty() {
+                    let start = (first_cell + w / s) * depth + within_cell;
+                    z_b[start..start + partial.len()].copy_from_slice(partial);
                 }
             }
         });
