@@ -8,7 +8,7 @@ and prints the ratio.
 
     python3 benches/reference/train_step.py [--steps 30] [--threads 2]
 
-Prints one line per measurement: `<label>\t<milliseconds>`.
+Prints one line per measurement: `<label>\t<milliseconds>`, the median call.
 """
 
 import argparse
@@ -63,12 +63,15 @@ def soft_update(target: nn.Module, online: nn.Module, tau: float) -> None:
 
 
 def timed(label: str, steps: int, f) -> None:
+    """Prints the median call in milliseconds, as the Rust bench does."""
     for _ in range(3):
         f()
-    start = time.perf_counter()
+    calls = []
     for _ in range(steps):
+        start = time.perf_counter()
         f()
-    print(f"{label}\t{(time.perf_counter() - start) * 1000 / steps:.2f}", flush=True)
+        calls.append((time.perf_counter() - start) * 1000)
+    print(f"{label}\t{sorted(calls)[steps // 2]:.2f}", flush=True)
 
 
 def main() -> None:

@@ -3,7 +3,8 @@
 //! on each backend asked for in `MDRL_BENCH_BACKENDS` (default `flex`; `tch_cpu`, `tch_cuda`
 //! and `wgpu` in builds with those features), then each convolution through burn's conv2d and
 //! through `fast_conv`. `cargo bench -p mdrl-learn --bench train_step`; figures in
-//! docs/BENCHMARKS.md. `MDRL_BENCH_STEPS` sets the timed steps (default 30).
+//! docs/BENCHMARKS.md. `MDRL_BENCH_STEPS` sets the timed steps (default 30); each figure is the
+//! median call, with the mean beside it.
 //!
 //! When PyTorch is importable (by `MDRL_TORCH_PYTHON`, default `python3`), the same steps are
 //! timed by `benches/reference/train_step.py` in the same session and the ratios printed.
@@ -75,17 +76,32 @@ fn peak_rss() -> Option<String> {
     Some(format!("{:.0} MB", kb / 1024.0))
 }
 
-fn time(label: &str, steps: usize, mut f: impl FnMut()) -> f64 {
+/// Times `steps` calls of `f` one by one, after three for warm-up (allocations, lazy
+/// initialisation): the median and the mean, in milliseconds. The median is the figure,
+/// because this machine's neighbours slow a run down in bursts: a few calls of several times
+/// the usual length move the mean by 10 to 20 % between runs of the same binary, and the
+/// median much less (docs/BENCHMARKS.md).
+fn median_and_mean(steps: usize, f: &mut dyn FnMut()) -> (f64, f64) {
     for _ in 0..3 {
-        f(); // warm-up: allocations, lazy initialisation
-    }
-    let start = Instant::now();
-    for _ in 0..steps {
         f();
     }
-    let ms = start.elapsed().as_secs_f64() * 1000.0 / steps as f64;
-    println!("{label:<48} {ms:8.2} ms");
-    ms
+    let mut calls: Vec<f64> = (0..steps)
+        .map(|_| {
+            let start = Instant::now();
+            f();
+            start.elapsed().as_secs_f64() * 1000.0
+        })
+        .collect();
+    let mean = calls.iter().sum::<f64>() / steps as f64;
+    calls.sort_by(f64::total_cmp);
+    (calls[steps / 2], mean)
+}
+
+/// Prints the median and the mean of `steps` calls of `f`; returns the median.
+fn time(label: &str, steps: usize, mut f: impl FnMut()) -> f64 {
+    let (median, mean) = median_and_mean(steps, &mut f);
+    println!("{label:<48} {median:8.2} ms   (mean {mean:.2})");
+    median
 }
 
 /// Each convolution of the DQN (batch 32, n = 8) through burn's conv2d and through the custom
@@ -115,16 +131,7 @@ fn conv_layers(steps: usize, device: &Device) {
             Distribution::Uniform(0.0, 1.0),
             device,
         );
-        let quiet = |f: &mut dyn FnMut()| {
-            for _ in 0..3 {
-                f();
-            }
-            let start = Instant::now();
-            for _ in 0..steps {
-                f();
-            }
-            start.elapsed().as_secs_f64() * 1000.0 / steps as f64
-        };
+        let quiet = |f: &mut dyn FnMut()| median_and_mean(steps, f).0;
         let fwd_burn = quiet(&mut || drop(plain.forward(x.clone()).into_data()));
         let fwd_fast = quiet(&mut || drop(conv2d(&plain, x.clone()).into_data()));
         let input_grad = stride != 4; // the first layer's input is the state: no gradient
