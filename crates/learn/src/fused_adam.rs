@@ -77,13 +77,27 @@ impl StepFactors {
 
 /// One element of Adam's update, in the order of burn's tensor operations:
 /// `m ← m·β₁ + g·(1 − β₁)`, `v ← v·β₂ + g²·(1 − β₂)`,
-/// `p ← p − lr · (m · combined) / (√v + ε′)`.
+/// `p ← p − lr · (m · combined) / (√v + ε′)`, with the moments flushed to zero below the
+/// smallest normal `f32` ([`flush_subnormal`]).
 #[inline(always)]
 fn adam_element(p: &mut f32, g: f32, m: &mut f32, v: &mut f32, k: StepFactors) {
-    *m = *m * BETA_1 + g * (1.0 - BETA_1);
-    *v = *v * BETA_2 + (g * g) * (1.0 - BETA_2);
+    *m = flush_subnormal(*m * BETA_1 + g * (1.0 - BETA_1));
+    *v = flush_subnormal(*v * BETA_2 + (g * g) * (1.0 - BETA_2));
     let update = (*m * k.combined) / (v.sqrt() + k.epsilon);
     *p -= update * k.lr;
+}
+
+/// `x`, or zero where `x` is subnormal (below 1.2 × 10⁻³⁸ in magnitude).
+///
+/// Why: a weight whose gradient is zero step after step (one fed by a dead unit) has its first
+/// moment shrink by β₁ = 0.9 a step, and after about 800 steps it is subnormal. Arithmetic on
+/// subnormal numbers takes this CPU a hundred times longer, and in a real run the optimiser grew
+/// from a tenth of the step to more than a third by step 4,000, the steps per second falling
+/// from 31 to 18 (docs/BENCHMARKS.md). A moment of 10⁻³⁸ moves no weight: zero is the same
+/// update.
+#[inline(always)]
+fn flush_subnormal(x: f32) -> f32 {
+    if x.abs() < f32::MIN_POSITIVE { 0.0 } else { x }
 }
 
 /// Applies [`adam_element`] to every element, on all cores where there are threads.
@@ -266,6 +280,30 @@ mod tests {
         for (mine, theirs) in ours.1.iter().zip(&burns.1) {
             assert!((mine - theirs).abs() <= 1e-6, "{mine} vs {theirs}");
         }
+    }
+
+    /// A moment that only decays reaches zero and is never subnormal on the way.
+    #[test]
+    fn decaying_moments_flush_to_zero() {
+        let factors = StepFactors::new(10, EPSILON, 1e-3);
+        let (mut p, mut m, mut v) = (0.5, 1e-30, 1e-30);
+        let mut steps_to_zero = None;
+        for step in 0..2_000 {
+            adam_element(&mut p, 0.0, &mut m, &mut v, factors);
+            assert!(
+                !m.is_subnormal() && !v.is_subnormal(),
+                "step {step}: {m}, {v}"
+            );
+            if m == 0.0 && steps_to_zero.is_none() {
+                steps_to_zero = Some(step);
+            }
+        }
+        // 1e-30 · 0.9^k falls below 1.18e-38 at k = 174, the 174th step (index 173).
+        assert_eq!(steps_to_zero, Some(173));
+        assert!(
+            v > 0.0,
+            "v decays by only 0.999 a step, and stays normal: {v}"
+        );
     }
 
     /// A state saved by burn's Adam continues under the fused one as it would under burn's.
