@@ -13,7 +13,7 @@ use mdrl_core::{Body, BodyError, ConfigError};
 
 use crate::checkpoint::CheckpointError;
 use crate::run_dir::{RunDir, files};
-use crate::weights::{Policy, WEIGHTS_FORMAT, WeightsHeader};
+use crate::weights::{Policy, TrainingSettings, WEIGHTS_FORMAT, WeightsHeader};
 use crate::{RunConfig, StepReport, TrainError, Trainer};
 
 /// Why a job could not go on.
@@ -183,6 +183,7 @@ impl<B: Body> Job<B> {
             seed: config.seed,
             preset: config.preset.clone(),
             fusion: config.fusion.clone(),
+            training: Some(TrainingSettings::of(config)),
         };
         Policy::from_agent(self.trainer.agent(), header, &crate::cpu_device())
     }

@@ -38,7 +38,7 @@ pub use metrics::{MetricRecord, names as metric_names};
 pub use replay::{Batch, Replay};
 pub use run_config::{Algorithm, BackendKind, PRESETS, RunConfig};
 pub use trainer::{Agent, PolicyOutputs, StepReport, TrainError, Trainer};
-pub use weights::{Policy, WeightsError, WeightsHeader};
+pub use weights::{Policy, TrainingSettings, WeightsError, WeightsHeader};
 
 /// The default device: burn's pure-Rust CPU backend.
 pub fn cpu_device() -> Device {

@@ -7,12 +7,14 @@ use burn::module::Module;
 use burn::prelude::Device;
 use burn::store::{ModuleRecord, ModuleSnapshot, SafetensorsStore};
 use burn::tensor::Bytes;
-use mdrl_core::{Action, ConfigError, FRAME_LEN, FusionConfig, MAX_STACK_FRAMES};
+use mdrl_core::{
+    Action, ActionConfig, ConfigError, FRAME_LEN, FusionConfig, MAX_STACK_FRAMES, RewardConfig,
+};
 use serde::{Deserialize, Serialize};
 
 use crate::container::{Container, ContainerError};
-use crate::ddpg::actor_action;
-use crate::dqn::{greedy, q_values};
+use crate::ddpg::{DdpgConfig, actor_action};
+use crate::dqn::{DqnConfig, greedy, q_values};
 use crate::networks::{
     Actor, ActorConfig, Critic, CriticConfig, DqnNet, DqnNetConfig, state_input,
 };
@@ -46,6 +48,55 @@ pub struct WeightsHeader {
     /// made this way. Files written before the field existed used the paper's fusion.
     #[serde(default)]
     pub fusion: FusionConfig,
+    /// How the run acted, was rewarded and learnt, which acting and learning on from these
+    /// weights must repeat (`mdrl eval --learn`, the browser, the robot). Files written before
+    /// the field existed have none, and act and learn on with their preset's settings.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub training: Option<TrainingSettings>,
+}
+
+/// The parts of a [`RunConfig`] that a policy carries with it: its agent's hyperparameters,
+/// the reward it learnt from, its action scales and how often it learnt. Not the world, seed,
+/// steps or backend, which whoever acts with the policy chooses.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TrainingSettings {
+    /// DQN hyperparameters.
+    pub dqn: DqnConfig,
+    /// DDPG hyperparameters.
+    pub ddpg: DdpgConfig,
+    /// The reward (paper eq. 6).
+    pub reward: RewardConfig,
+    /// How actions became velocity commands.
+    pub actions: ActionConfig,
+    /// Replay capacity (long-term memory).
+    pub replay_capacity: usize,
+    /// Steps of acting before each update.
+    pub train_every: u64,
+}
+
+impl TrainingSettings {
+    /// The settings of `config`.
+    pub fn of(config: &RunConfig) -> Self {
+        Self {
+            dqn: config.dqn.clone(),
+            ddpg: config.ddpg.clone(),
+            reward: config.reward.clone(),
+            actions: config.actions.clone(),
+            replay_capacity: config.memory.replay_capacity,
+            train_every: config.train_every,
+        }
+    }
+
+    /// Writes them into `config`.
+    fn apply_to(&self, config: &mut RunConfig) {
+        config.dqn = self.dqn.clone();
+        config.ddpg = self.ddpg.clone();
+        config.reward = self.reward.clone();
+        config.actions = self.actions.clone();
+        config.memory.replay_capacity = self.replay_capacity;
+        config.train_every = self.train_every;
+    }
 }
 
 /// Why weights could not be read.
@@ -134,8 +185,9 @@ fn checked_header(container: &Container) -> Result<WeightsHeader, WeightsError> 
 
 impl Policy {
     /// The run config for acting with this policy, or for learning on from it (`mdrl eval`,
-    /// the browser viewer, the robot): the preset of its algorithm with its n and the fusion it
-    /// was trained with. Callers set the world, seed, steps and exploration.
+    /// the browser viewer, the robot): the preset of its algorithm with its n, the fusion and
+    /// the training settings it was trained with (the preset's where the file predates them).
+    /// Callers set the world, seed, steps and exploration.
     pub fn run_config(&self) -> RunConfig {
         let preset = match self.header.algorithm {
             Algorithm::Dqn => "dqn-n8",
@@ -144,6 +196,9 @@ impl Policy {
         let mut config = RunConfig::preset(preset).expect("the presets exist");
         config.memory.stack_frames = self.header.stack_frames;
         config.fusion = self.header.fusion.clone();
+        if let Some(training) = &self.header.training {
+            training.apply_to(&mut config);
+        }
         config
     }
 

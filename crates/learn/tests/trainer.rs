@@ -140,6 +140,7 @@ fn header() -> mdrl_learn::WeightsHeader {
         seed: 0,
         preset: "dqn-n8".into(),
         fusion: Default::default(),
+        training: None,
     }
 }
 

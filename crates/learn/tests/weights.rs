@@ -4,8 +4,8 @@
 use mdrl_core::{FRAME_LEN, FusionConfig, Rng};
 use mdrl_learn::trainer::Agent;
 use mdrl_learn::{
-    Algorithm, DdpgAgent, DdpgConfig, DqnAgent, DqnConfig, Policy, PolicyOutputs, WeightsHeader,
-    cpu_device,
+    Algorithm, DdpgAgent, DdpgConfig, DqnAgent, DqnConfig, Policy, PolicyOutputs, RunConfig,
+    TrainingSettings, WeightsHeader, cpu_device,
 };
 
 fn header(algorithm: Algorithm, n: usize) -> WeightsHeader {
@@ -18,6 +18,7 @@ fn header(algorithm: Algorithm, n: usize) -> WeightsHeader {
         seed: 3,
         preset: "test".into(),
         fusion: FusionConfig::default(),
+        training: None,
     }
 }
 
@@ -111,6 +112,38 @@ fn the_fusion_a_policy_was_trained_with_travels_with_its_weights_into_acting() {
         "world": "simple", "seed": 1, "preset": "dqn-n8"}"#;
     let legacy: WeightsHeader = serde_json::from_str(legacy).unwrap();
     assert_eq!(legacy.fusion, FusionConfig::default());
+}
+
+/// A run's reward, action scales and agent settings travel with its weights, so acting and
+/// learning on (`mdrl eval --learn`) repeat them; a file from before the field existed learns
+/// on with the preset's.
+#[test]
+fn the_training_settings_travel_with_the_weights_into_learning_on() {
+    let device = cpu_device();
+    let mut trained = RunConfig::preset("dqn-n8").unwrap();
+    trained.reward.collision_penalty = 3.0;
+    trained.actions.forward_speed_mps = 0.2;
+    trained.dqn.gamma = 0.9;
+    trained.dqn.double = true;
+    trained.memory.replay_capacity = 30_000;
+    trained.train_every = 2;
+    let with_settings = WeightsHeader {
+        training: Some(TrainingSettings::of(&trained)),
+        ..header(Algorithm::Dqn, 8)
+    };
+    let bytes = Policy::from_agent(&fresh_dqn(8), with_settings, &device).to_bytes();
+    let config = Policy::from_bytes(&bytes, &device).unwrap().run_config();
+    assert_eq!(config.reward, trained.reward);
+    assert_eq!(config.actions, trained.actions);
+    assert_eq!(config.dqn, trained.dqn);
+    assert_eq!(config.memory.replay_capacity, 30_000);
+    assert_eq!(config.train_every, 2);
+    config.validate().unwrap();
+
+    let legacy = Policy::from_agent(&fresh_dqn(8), header(Algorithm::Dqn, 8), &device);
+    let preset = RunConfig::preset("dqn-n8").unwrap();
+    let config = legacy.run_config();
+    assert_eq!((config.reward, config.dqn), (preset.reward, preset.dqn));
 }
 
 #[test]
