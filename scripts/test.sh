@@ -42,7 +42,10 @@ step "browser bundles: the page's (flex) and the WebGPU one (burn's wgpu backend
 bash scripts/build_web.sh
 
 step "end to end in headless Chromium: the page, the viewer, the dashboard, WebGPU"
-cargo build -p mdrl
+# The `mdrl` the native tests ran (target/debug/mdrl, built for the integration tests), so this
+# builds nothing: `cargo build -p mdrl` resolves features for one package instead of the
+# workspace, and would compile burn a second time (5 minutes on a cold machine).
+cargo test --workspace --no-run
 node tests/e2e/browser.mjs --out "${CARGO_TARGET_DIR:-target}/e2e"
 
 step "all checks passed in $(( $(date +%s) - started )) s"
