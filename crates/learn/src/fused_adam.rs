@@ -9,7 +9,7 @@
 //! updated in one loop that reads the weight, the gradient and the moments once.
 //!
 //! The arithmetic is burn's, operation for operation in the same order (see
-//! [`adam_element`]), and so is the state ([`AdamState`]), so checkpoints written with burn's
+//! `adam_element`), and so is the state ([`AdamState`]), so checkpoints written with burn's
 //! Adam load here and the other way round. On other backends (libtorch, wgpu) each step is
 //! burn's own Adam.
 
