@@ -198,9 +198,9 @@ impl Blocks {
                 }
             }
         });
-        // Kernel row dy: dW_dy [inner, filters] = patches_dyᵀ × dY. The rows are few and the
-        // inner size long, which a threaded product splits poorly; the kernel rows are
-        // independent, so each runs whole on a thread of its own.
+        // Kernel row dy: dW_dy [inner, filters] = patches_dyᵀ × dY. A product this small
+        // with so long an inner size (every cell) splits poorly across threads; the kernel
+        // rows are independent, so each runs whole on a thread of its own.
         let mut grads = Scratch::take(self.m_h * inner * filters);
         let by_cell = &by_cell[..];
         let kernel_row = |dy: usize, grad: &mut [f32]| {
