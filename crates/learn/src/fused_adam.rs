@@ -29,7 +29,14 @@ const EPSILON: f32 = 1e-8;
 
 /// The agents' optimiser (both DQN's and DDPG's two): Adam with SPEC's β and ε, no weight
 /// decay, no AMSGrad, no clipping. The learning rate is given at each step.
+///
+/// In wasm it is burn's Adam: the browser acts and never trains, and the fused optimiser's
+/// code, one copy per tensor rank, would cost the page's bundle (≤ 5 MB) tens of kilobytes.
+/// The two share their state, so this changes nothing a checkpoint holds.
 pub fn adam() -> ModuleOptimizer {
+    if cfg!(target_arch = "wasm32") {
+        return burns_adam().init();
+    }
     ModuleOptimizer::from(FusedAdam {
         epsilon: EPSILON,
         burns: burns_adam().build(),
