@@ -3,9 +3,9 @@
 //!
 //! Why: burn's Adam writes its update as thirteen tensor operations per parameter (scale the
 //! moments, square the gradient, add, take the root, divide, scale, subtract), each a pass
-//! over memory with a fresh allocation. For the DQN's first fully connected layer, 1.6 million
-//! weights, that is about a hundred megabytes moved per step, and the optimiser took a tenth
-//! of the training step (docs/BENCHMARKS.md). Here each element's moments and weight are
+//! over memory with a fresh allocation: for the DQN's first fully connected layer, 1.6 million
+//! weights, thirteen passes over 6 MB tensors. The optimiser took a tenth of the training step
+//! (docs/BENCHMARKS.md). Here each element's moments and weight are
 //! updated in one loop that reads the weight, the gradient and the moments once.
 //!
 //! The arithmetic is burn's, operation for operation in the same order (see
@@ -38,7 +38,6 @@ pub fn adam() -> ModuleOptimizer {
         return burns_adam().init();
     }
     ModuleOptimizer::from(FusedAdam {
-        epsilon: EPSILON,
         burns: burns_adam().build(),
     })
 }
@@ -54,7 +53,6 @@ fn burns_adam() -> AdamConfig {
 /// Adam with a fused update on flex; see the module's documentation.
 #[derive(Clone)]
 pub struct FusedAdam {
-    epsilon: f32,
     /// The same optimiser as burn writes it, for tensors that are not flex `f32`.
     burns: Adam,
 }
@@ -71,12 +69,12 @@ struct StepFactors {
 }
 
 impl StepFactors {
-    fn new(time: usize, epsilon: f32, lr: LearningRate) -> Self {
+    fn new(time: usize, lr: LearningRate) -> Self {
         let time = time as i32;
         let bias_correction2_sqrt = (1.0 - BETA_2.powi(time)).sqrt();
         Self {
             combined: bias_correction2_sqrt / (1.0 - BETA_1.powi(time)),
-            epsilon: epsilon * bias_correction2_sqrt,
+            epsilon: EPSILON * bias_correction2_sqrt,
             lr: lr as f32,
         }
     }
@@ -97,11 +95,11 @@ fn adam_element(p: &mut f32, g: f32, m: &mut f32, v: &mut f32, k: StepFactors) {
 /// `x`, or zero where `x` is subnormal (below 1.2 × 10⁻³⁸ in magnitude).
 ///
 /// Why: a weight whose gradient is zero step after step (one fed by a dead unit) has its first
-/// moment shrink by β₁ = 0.9 a step, and after about 800 steps it is subnormal. Arithmetic on
-/// subnormal numbers takes this CPU a hundred times longer, and in a real run the optimiser grew
-/// from a tenth of the step to more than a third by step 4,000, the steps per second falling
-/// from 31 to 18 (docs/BENCHMARKS.md). A moment of 10⁻³⁸ moves no weight: zero is the same
-/// update.
+/// moment shrink by β₁ = 0.9 a step, and from 10⁻⁴ it is subnormal after about 800 steps. x86
+/// CPUs take a slow path for subnormal operands: in a real run this loop took over a third of
+/// the step's profile by step 4,500 and the steps per second fell from 31 to 18; with the flush,
+/// 3 % and 27 to 33 steps/s (docs/DECISIONS.md). A moment of 10⁻³⁸ moves no weight: zero is the
+/// same update.
 #[inline(always)]
 fn flush_subnormal(x: f32) -> f32 {
     if x.abs() < f32::MIN_POSITIVE { 0.0 } else { x }
@@ -215,7 +213,7 @@ impl Optimizer for FusedAdam {
                 return self.burns.step(lr, back(tensor), back(grad), state);
             }
         };
-        let factors = StepFactors::new(time, self.epsilon, lr);
+        let factors = StepFactors::new(time, lr);
         adam_slices(
             p.storage_mut::<f32>(),
             g.as_slice::<f32>().expect("contiguous"),
@@ -292,7 +290,7 @@ mod tests {
     /// A moment that only decays reaches zero and is never subnormal on the way.
     #[test]
     fn decaying_moments_flush_to_zero() {
-        let factors = StepFactors::new(10, EPSILON, 1e-3);
+        let factors = StepFactors::new(10, 1e-3);
         let (mut p, mut m, mut v) = (0.5, 1e-30, 1e-30);
         let mut steps_to_zero = None;
         for step in 0..2_000 {

@@ -147,7 +147,6 @@ pub fn weight_grad(
         Matrix::new(&by_row, rows, filters, filters, 1),
         &mut transposed,
     );
-
     for (o, row) in weight_grad.chunks_exact_mut(patch).enumerate() {
         for (k, value) in row.iter_mut().enumerate() {
             *value = transposed[k * filters + o];
