@@ -2,7 +2,7 @@
 //! [`Container`]: the trainer's counters, exploration and RNG state, the body's state, the
 //! replay contents, the frame stack, every network and every optimiser state.
 //!
-//! The bytes are written to disk atomically by [`crate::run_dir`] (with the `fs` feature).
+//! The bytes are written to disk atomically by `run_dir` (with the `fs` feature).
 
 use burn::optim::ModuleOptimizer;
 use burn::prelude::Device;
