@@ -30,6 +30,10 @@ pub enum Command {
     Eval(EvalArgs),
     /// Draw reward windows, coverage and collisions of one or several runs (SVG and PNG).
     Plot(PlotArgs),
+    /// Train and evaluate a grid of configs × seeds under a fixed protocol (resumable).
+    Sweep(SweepArgs),
+    /// Draw a sweep's learning curves and evaluation tables from its run files.
+    Report(ReportArgs),
     /// Serve the browser demo and the training API (REST and Server-Sent Events).
     Serve(ServeArgs),
     /// Drive a real Kobuki with trained weights at 5 Hz, optionally learning on board.
@@ -157,6 +161,30 @@ pub struct ServeArgs {
     /// `Authorization: Bearer TOKEN`; without a token they are refused.
     #[arg(long, value_name = "TOKEN")]
     pub robot_token: Option<String>,
+}
+
+#[derive(Debug, clap::Args)]
+pub struct SweepArgs {
+    /// The sweep file (JSON: configs, seeds, checkpoint rule, evaluation, baselines).
+    #[arg(value_name = "SWEEP")]
+    pub sweep: PathBuf,
+    /// The sweep directory (default: results/NAME, NAME from the sweep file).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Tasks run at once.
+    #[arg(long, default_value_t = 1, allow_negative_numbers = true,
+          value_parser = clap::value_parser!(u64).range(1..=256))]
+    pub jobs: u64,
+}
+
+#[derive(Debug, clap::Args)]
+pub struct ReportArgs {
+    /// A sweep directory (`results/NAME`).
+    #[arg(value_name = "SWEEP_DIR")]
+    pub dir: PathBuf,
+    /// Where the figures, CSV and Markdown go (default: SWEEP_DIR/report).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
 }
 
 #[derive(Debug, clap::Args)]

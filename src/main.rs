@@ -2,6 +2,10 @@
 
 mod cli;
 mod commands;
+mod evaluation;
+mod report;
+mod stats;
+mod sweep;
 mod world_arg;
 
 use std::process::ExitCode;
@@ -22,6 +26,8 @@ fn main() -> ExitCode {
         Command::Train(args) => commands::train::run(args),
         Command::Eval(args) => commands::eval::run(args),
         Command::Plot(args) => commands::plot::run(args),
+        Command::Sweep(args) => commands::sweep::run(args),
+        Command::Report(args) => commands::report::run(args),
         Command::Serve(args) => commands::serve::run(args),
         Command::Robot(args) => commands::robot::run(args),
         Command::Emulate(args) => commands::emulate::run(args),

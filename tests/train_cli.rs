@@ -3,26 +3,8 @@
 
 mod common;
 
-use common::TempDir;
+use common::{TempDir, mdrl, ok};
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
-
-fn mdrl(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_mdrl"))
-        .args(args)
-        .output()
-        .expect("the mdrl binary runs")
-}
-
-fn ok(args: &[&str]) -> String {
-    let output = mdrl(args);
-    assert!(
-        output.status.success(),
-        "{args:?} failed: {}",
-        String::from_utf8_lossy(&output.stderr)
-    );
-    String::from_utf8_lossy(&output.stdout).into_owned()
-}
 
 fn refused(args: &[&str]) -> String {
     let output = mdrl(args);

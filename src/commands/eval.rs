@@ -3,77 +3,29 @@
 
 use std::time::Instant;
 
-use mdrl_learn::{Algorithm, Policy, Trainer, cpu_device};
-use mdrl_sim::{SimBody, SimConfig};
+use mdrl_learn::{Algorithm, Policy, cpu_device};
 
 use crate::cli::EvalArgs;
+use crate::evaluation::{LearntRun, evaluate_policy};
 use crate::world_arg;
 
 pub fn run(args: EvalArgs) -> Result<(), String> {
-    let device = cpu_device();
-    let bytes = std::fs::read(&args.weights)
-        .map_err(|e| format!("--weights {}: {e}", args.weights.display()))?;
-    let policy = Policy::from_bytes(&bytes, &device)
-        .map_err(|e| format!("--weights {}: {e}", args.weights.display()))?;
+    let policy = read_policy(&args.weights)?;
     let world = world_arg::resolve(&args.world)?;
-
-    let mut config = policy.run_config();
-    config.world = world.name.clone();
-    config.steps = args.steps;
-    config.seed = args.seed;
-    // One metrics window over the whole evaluation; learning, if asked, starts once a batch fits.
-    config.metrics_window = args.steps;
-    config.learning_starts = config.batch_size() as u64;
-    let exploration = args
-        .epsilon
-        .unwrap_or(match (policy.header.algorithm, args.learn) {
-            (Algorithm::Dqn, false) => 0.0,
-            (Algorithm::Dqn, true) => config.dqn.epsilon_end,
-            (Algorithm::Ddpg, false) => 0.0,
-            (Algorithm::Ddpg, true) => config.ddpg.noise_sigma,
-        });
-    config.dqn.epsilon_start = exploration;
-    config.dqn.epsilon_end = exploration;
-    config.ddpg.noise_sigma = exploration;
-    config.validate().map_err(|e| format!("--epsilon: {e}"))?;
-
-    let body = SimBody::new(world, SimConfig::default(), args.seed).map_err(|e| e.to_string())?;
-    let mut trainer = Trainer::new(config, body, &device).map_err(|e| e.to_string())?;
-    trainer
-        .agent_mut()
-        .load_policy(&policy)
-        .map_err(|e| e.to_string())?;
-    trainer.set_learning(args.learn);
-
     let started = Instant::now();
-    let mut record = None;
-    while !trainer.is_finished() {
-        record = trainer
-            .step(started.elapsed().as_secs_f64())
-            .map_err(|e| e.to_string())?
-            .record
-            .or(record);
-    }
-    let record = record.expect("the last step closes the window");
-    let stats = trainer.body().stats();
+    let run = LearntRun {
+        steps: args.steps,
+        seed: args.seed,
+        exploration: args.epsilon,
+        learn: args.learn,
+    };
+    let result = evaluate_policy(&policy, world, run)?;
+    let exploration = result.exploration.unwrap_or(0.0);
     if args.json {
-        // One object on one line, for scripts that compare many weights files
-        // (scripts/experiment.sh chooses a checkpoint this way).
-        let summary = serde_json::json!({
-            "weights": args.weights.display().to_string(),
-            "trained_steps": policy.header.trained_steps,
-            "world": args.world,
-            "seed": args.seed,
-            "steps": args.steps,
-            "learn": args.learn,
-            "exploration": exploration,
-            "coverage": record.coverage,
-            "collisions": stats.collisions,
-            "collisions_per_1k": record.collisions_per_1k,
-            "reward_sum": record.reward_window,
-            "turn_fraction": record.turn_fraction,
-            "distance_m": stats.distance_m,
-        });
+        // One object on one line, for scripts that compare many weights files.
+        let mut summary = serde_json::to_value(&result).expect("an evaluation serialises");
+        summary["weights"] = args.weights.display().to_string().into();
+        summary["trained_steps"] = policy.header.trained_steps.into();
         println!("{summary}");
         return Ok(());
     }
@@ -95,20 +47,28 @@ pub fn run(args: EvalArgs) -> Result<(), String> {
         args.world,
         args.steps
     );
-    println!("  coverage        {:.1} %", record.coverage);
+    println!("  coverage        {:.1} %", result.coverage);
     println!(
         "  collisions      {} ({:.1} per 1,000 steps)",
-        stats.collisions, record.collisions_per_1k
+        result.collisions, result.collisions_per_1k
     );
     println!(
         "  reward sum      {:.1} (mean {:.3} per step)",
-        record.reward_window, record.reward
+        result.reward_sum,
+        f64::from(result.reward_sum) / args.steps as f64
     );
-    println!("  turning steps   {:.1} %", 100.0 * record.turn_fraction);
-    println!("  distance        {:.1} m", stats.distance_m);
+    println!("  turning steps   {:.1} %", 100.0 * result.turn_fraction);
+    println!("  distance        {:.1} m", result.distance_m);
     println!(
         "  steps/s         {:.1}",
         args.steps as f64 / started.elapsed().as_secs_f64()
     );
     Ok(())
+}
+
+/// A weights file, decoded; errors name the file.
+pub fn read_policy(path: &std::path::Path) -> Result<Policy, String> {
+    let bytes = std::fs::read(path).map_err(|e| format!("--weights {}: {e}", path.display()))?;
+    Policy::from_bytes(&bytes, &cpu_device())
+        .map_err(|e| format!("--weights {}: {e}", path.display()))
 }

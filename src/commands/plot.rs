@@ -93,7 +93,7 @@ fn label(path: &Path) -> String {
 }
 
 /// Registers a TrueType font for the charts' text.
-fn load_font() -> Result<(), String> {
+pub fn load_font() -> Result<(), String> {
     let env = std::env::var("MDRL_FONT").ok();
     let path = env
         .iter()

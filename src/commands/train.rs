@@ -110,13 +110,7 @@ fn start(args: &TrainArgs) -> Result<Job<SimBody>, String> {
 /// so that every step is recorded exactly once.
 fn resume(path: &Path, steps: Option<u64>) -> Result<Job<SimBody>, String> {
     RunDir::open(path).map_err(|e| format!("--resume: {e}"))?;
-    let make_body = |config: &RunConfig| {
-        let world = world_arg::resolve(&config.world)
-            .map_err(|e| JobError::Config(ConfigError::new("world", e)))?;
-        SimBody::new(world, SimConfig::default(), config.seed)
-            .map_err(|e| JobError::Config(ConfigError::new("world", e.to_string())))
-    };
-    let mut job = Job::resume(path, make_body).map_err(|e| format!("--resume: {e}"))?;
+    let mut job = Job::resume(path, sim_body).map_err(|e| format!("--resume: {e}"))?;
     if let Some(steps) = steps {
         job.set_step_budget(steps).map_err(|e| match e {
             JobError::Config(e) => format!("--steps: {}", e.message),
@@ -129,6 +123,15 @@ fn resume(path: &Path, steps: Option<u64>) -> Result<Job<SimBody>, String> {
         job.trainer().config().steps
     );
     Ok(job)
+}
+
+/// The simulated body a run trains in: its config's world, with sensor noise seeded by the
+/// run's seed (a resumed run's body state then comes from its checkpoint).
+pub fn sim_body(config: &RunConfig) -> Result<SimBody, JobError> {
+    let world = world_arg::resolve(&config.world)
+        .map_err(|e| JobError::Config(ConfigError::new("world", e)))?;
+    SimBody::new(world, SimConfig::default(), config.seed)
+        .map_err(|e| JobError::Config(ConfigError::new("world", e.to_string())))
 }
 
 /// A run config from a JSON file (the preset it names, with its fields laid over); errors

@@ -4,10 +4,29 @@
 #![allow(dead_code)]
 
 use std::path::PathBuf;
-use std::process::{Child, ExitStatus};
+use std::process::{Child, Command, ExitStatus, Output};
 use std::time::{Duration, Instant};
 
 use serde_json::Value;
+
+/// Runs the `mdrl` binary under test with `args`, to the end.
+pub fn mdrl(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_mdrl"))
+        .args(args)
+        .output()
+        .expect("the mdrl binary runs")
+}
+
+/// Runs `mdrl` with `args`, which must succeed; its standard output.
+pub fn ok(args: &[&str]) -> String {
+    let output = mdrl(args);
+    assert!(
+        output.status.success(),
+        "{args:?} failed: {}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    String::from_utf8_lossy(&output.stdout).into_owned()
+}
 
 /// A fresh folder `mdrl-{name}-{pid}` under the system's temporary dir, removed when dropped.
 pub struct TempDir(pub PathBuf);

@@ -261,6 +261,16 @@ pub struct RewardConfig {
     /// turn, a tight circle that never collides, earns the most (docs/RESULTS.md, "Pixel
     /// DDPG"). Discrete turns cost 1 whatever this is.
     pub continuous_turn_penalty: f32,
+    /// Added on a step that enters a floor cell the body has not been in for
+    /// `novelty_window_steps` steps (or never): a count-free novelty bonus the real robot can
+    /// compute too, from its odometry (`crate::novelty`). 0 in the paper's reward.
+    pub novelty_bonus: f32,
+    /// Side of a novelty cell, metres (0.25, the coverage grid's).
+    pub novelty_cell_m: f32,
+    /// A cell last entered more than this many steps ago is novel again; 0: only cells never
+    /// entered are. A window keeps the bonus alive in a run that is never reset, where the
+    /// training room is soon covered once.
+    pub novelty_window_steps: u64,
 }
 
 impl Default for RewardConfig {
@@ -269,6 +279,9 @@ impl Default for RewardConfig {
             range_scale_m: 2.0,
             collision_penalty: 0.0,
             continuous_turn_penalty: 0.0,
+            novelty_bonus: 0.0,
+            novelty_cell_m: 0.25,
+            novelty_window_steps: 0,
         }
     }
 }
@@ -278,7 +291,16 @@ impl RewardConfig {
     pub fn validate(&self) -> Result<(), ConfigError> {
         positive("range_scale_m", self.range_scale_m)?;
         non_negative("collision_penalty", self.collision_penalty)?;
-        non_negative("continuous_turn_penalty", self.continuous_turn_penalty)
+        non_negative("continuous_turn_penalty", self.continuous_turn_penalty)?;
+        non_negative("novelty_bonus", self.novelty_bonus)?;
+        positive("novelty_cell_m", self.novelty_cell_m)?;
+        if self.novelty_cell_m < 0.01 {
+            return Err(ConfigError::new(
+                "novelty_cell_m",
+                "must be at least 0.01 m (a finer grid would only count odometry noise)",
+            ));
+        }
+        Ok(())
     }
 }
 

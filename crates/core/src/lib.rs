@@ -18,6 +18,7 @@ pub mod frame_stack;
 pub mod fusion;
 pub mod kinematics;
 pub mod normal;
+pub mod novelty;
 pub mod reward;
 pub mod rng;
 pub mod sensors;
@@ -34,6 +35,7 @@ pub use frame::{ENCODING_MAX_DEPTH_M, FRAME_HEIGHT, FRAME_LEN, FRAME_WIDTH, Fram
 pub use frame_stack::{FrameStack, MAX_STACK_FRAMES};
 pub use fusion::fuse;
 pub use kinematics::{Pose, Twist, normalize_angle};
+pub use novelty::NoveltyMemory;
 pub use reward::reward;
 pub use rng::Rng;
 pub use sensors::{RANGE_CENTRE, RANGE_LEFT, RANGE_RIGHT, RawSensors};

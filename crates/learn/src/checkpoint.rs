@@ -7,7 +7,7 @@
 use burn::optim::ModuleOptimizer;
 use burn::prelude::Device;
 use burn::tensor::Bytes;
-use mdrl_core::{Body, FRAME_LEN, Frame, FrameStack, Rng};
+use mdrl_core::{Body, FRAME_LEN, Frame, FrameStack, NoveltyMemory, Rng};
 use serde::{Deserialize, Serialize};
 
 use crate::container::Container;
@@ -29,6 +29,9 @@ struct TrainerState {
     metrics: MetricAccumulator,
     distance_m: f64,
     learning: bool,
+    /// Absent in checkpoints written before the novelty bonus existed (it was off there).
+    #[serde(default)]
+    novelty: NoveltyMemory,
 }
 
 /// Why a checkpoint could not be read back.
@@ -79,6 +82,7 @@ impl<B: Body> Trainer<B> {
             metrics: self.metrics.clone(),
             distance_m: self.distance_m,
             learning: self.learning,
+            novelty: self.novelty.clone(),
         };
         c.put(
             "state",
@@ -169,6 +173,7 @@ impl<B: Body> Trainer<B> {
         trainer.metrics = state.metrics;
         trainer.distance_m = state.distance_m;
         trainer.learning = state.learning;
+        trainer.novelty = state.novelty;
         Ok(trainer)
     }
 }

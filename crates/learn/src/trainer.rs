@@ -6,7 +6,7 @@
 use burn::prelude::Device;
 use mdrl_core::{
     Action, Body, BodyError, BodyErrorKind, ConfigError, ContinuousAction, FRAME_LEN, Frame,
-    FrameStack, Pose, Rng, fusion, reward,
+    FrameStack, NoveltyMemory, Pose, Rng, fusion, reward,
 };
 
 use crate::ddpg::{self, DdpgAgent};
@@ -124,6 +124,8 @@ pub struct Trainer<B: Body> {
     pub(crate) metrics: MetricAccumulator,
     pub(crate) distance_m: f64,
     pub(crate) learning: bool,
+    /// The cells visited, for the novelty bonus (empty when it is off).
+    pub(crate) novelty: NoveltyMemory,
     /// Exploration set by hand (a viewer's ε slider), in place of the schedule.
     exploration_override: Option<f32>,
     batch: Batch,
@@ -167,6 +169,7 @@ impl<B: Body> Trainer<B> {
             metrics: MetricAccumulator::default(),
             distance_m: 0.0,
             learning: true,
+            novelty: NoveltyMemory::default(),
             exploration_override: None,
             batch: Batch::default(),
             state: vec![0.0; n * FRAME_LEN],
@@ -298,11 +301,13 @@ impl<B: Body> Trainer<B> {
         // s_t+1 and r_t (Algorithm 1, lines 35 to 37).
         let sensors = self.body.sense()?;
         fusion::fuse_into(&sensors, &self.config.fusion, &mut self.frame);
-        let reward = reward(sensors.ranges, action, collided, &self.config.reward);
-        self.stack.push(&self.frame);
-        self.replay.push(stored, reward, &self.frame);
         self.step += 1;
         let pose = self.body.pose();
+        // Eq. 6, plus the novelty bonus when the run turns it on (0 in the paper's reward).
+        let reward = reward(sensors.ranges, action, collided, &self.config.reward)
+            + self.novelty.visit(pose, self.step, &self.config.reward);
+        self.stack.push(&self.frame);
+        self.replay.push(stored, reward, &self.frame);
         self.distance_m +=
             f64::from(((pose.x - before.x).powi(2) + (pose.y - before.y).powi(2)).sqrt());
 

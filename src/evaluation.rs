@@ -1,0 +1,178 @@
+//! One evaluation: a policy drives a fixed number of control steps in a world from its start
+//! pose, and what it did is measured the same way whatever the policy is. `mdrl eval`, `mdrl
+//! sim` and the sweeps' evaluations and baselines all go through here, so a learnt policy and a
+//! hand-written one are compared on the same numbers.
+
+use mdrl_core::{
+    Action, ActionConfig, BaselineAgent, BaselinePolicy, Body, Frame, FusionConfig, RawSensors,
+    RewardConfig, fusion, reward,
+};
+use mdrl_learn::{Algorithm, Policy, Trainer, cpu_device};
+use mdrl_sim::{SimBody, SimConfig, World};
+use serde::{Deserialize, Serialize};
+
+/// What one evaluation measured: the record `mdrl eval --json` prints and a sweep stores.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Evaluation {
+    /// `learnt`, or the baseline's name (`random`, `forward`, `wander`).
+    pub policy: String,
+    /// The world's name.
+    pub world: String,
+    /// Seed of the sensor noise (and, for a learnt policy, of its ε-greedy choices).
+    pub seed: u64,
+    /// Control steps driven.
+    pub steps: u64,
+    /// ε (DQN) or noise σ (DDPG) the learnt policy acted with; absent for baselines.
+    pub exploration: Option<f32>,
+    /// Whether the policy kept learning while it drove.
+    pub learn: bool,
+    /// Share of the free floor covered, percent.
+    pub coverage: f32,
+    /// Control periods whose move was blocked.
+    pub collisions: u64,
+    /// Collisions per 1,000 steps.
+    pub collisions_per_1k: f32,
+    /// Share of the steps whose action turned.
+    pub turn_fraction: f32,
+    /// Distance driven, metres.
+    pub distance_m: f32,
+    /// Reward summed over the steps, by the reward the policy was trained with (the paper's
+    /// for baselines).
+    pub reward_sum: f32,
+}
+
+/// How a learnt policy is run.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LearntRun {
+    /// Control steps.
+    pub steps: u64,
+    /// Seed of the sensor noise and the exploration.
+    pub seed: u64,
+    /// ε or σ; `None` takes the default: 0 frozen, the run's floor while learning.
+    pub exploration: Option<f32>,
+    /// Keep learning while driving (the paper's adaptation to a new world, section 3.2).
+    pub learn: bool,
+}
+
+/// Runs trained weights in `world`. Learning, if asked, starts once a batch fits.
+pub fn evaluate_policy(
+    policy: &Policy,
+    world: World,
+    run: LearntRun,
+) -> Result<Evaluation, String> {
+    let device = cpu_device();
+    let world_name = world.name.clone();
+    let mut config = policy.run_config();
+    config.world = world_name.clone();
+    config.steps = run.steps;
+    config.seed = run.seed;
+    // One metrics window over the whole evaluation.
+    config.metrics_window = run.steps;
+    config.learning_starts = config.batch_size() as u64;
+    let exploration = run
+        .exploration
+        .unwrap_or(match (policy.header.algorithm, run.learn) {
+            (Algorithm::Dqn, true) => config.dqn.epsilon_end,
+            (Algorithm::Ddpg, true) => config.ddpg.noise_sigma,
+            (_, false) => 0.0,
+        });
+    config.dqn.epsilon_start = exploration;
+    config.dqn.epsilon_end = exploration;
+    config.ddpg.noise_sigma = exploration;
+    config.validate().map_err(|e| format!("--epsilon: {e}"))?;
+
+    let body = SimBody::new(world, SimConfig::default(), run.seed).map_err(|e| e.to_string())?;
+    let mut trainer = Trainer::new(config, body, &device).map_err(|e| e.to_string())?;
+    trainer
+        .agent_mut()
+        .load_policy(policy)
+        .map_err(|e| e.to_string())?;
+    trainer.set_learning(run.learn);
+    let mut record = None;
+    while !trainer.is_finished() {
+        record = trainer
+            .step(0.0)
+            .map_err(|e| e.to_string())?
+            .record
+            .or(record);
+    }
+    let record = record.expect("the last step closes the window");
+    let stats = trainer.body().stats();
+    Ok(Evaluation {
+        policy: "learnt".into(),
+        world: world_name,
+        seed: run.seed,
+        steps: run.steps,
+        exploration: Some(exploration),
+        learn: run.learn,
+        coverage: record.coverage,
+        collisions: stats.collisions,
+        collisions_per_1k: record.collisions_per_1k,
+        turn_fraction: record.turn_fraction,
+        distance_m: stats.distance_m as f32,
+        reward_sum: record.reward_window,
+    })
+}
+
+/// Drives a hand-written policy in `world` through the paper's loop (sense, fuse, act, drive,
+/// reward) with the paper's fusion, actions and reward. `noise_seed` seeds the sensor noise as
+/// a learnt policy's evaluation seed does; `policy_seed` the policy's own random choices.
+pub fn evaluate_baseline(
+    policy: BaselinePolicy,
+    world: World,
+    steps: u64,
+    noise_seed: u64,
+    policy_seed: u64,
+) -> Result<Evaluation, String> {
+    let world_name = world.name.clone();
+    let mut body =
+        SimBody::new(world, SimConfig::default(), noise_seed).map_err(|e| e.to_string())?;
+    let mut agent = BaselineAgent::new(policy, policy_seed);
+    let (fusion_config, actions, rewards) = (
+        FusionConfig::default(),
+        ActionConfig::default(),
+        RewardConfig::default(),
+    );
+    let mut sensors = RawSensors::blank([0.0; 3]);
+    let mut frame = Frame::zeros();
+    let mut collided = false;
+    let mut reward_sum = 0.0f64;
+    let mut turning_steps = 0u64;
+    let mut previous: Option<Action> = None;
+    for _ in 0..steps {
+        body.sense_into(&mut sensors);
+        fusion::fuse_into(&sensors, &fusion_config, &mut frame);
+        // The reward of the last transition comes from the ranges seen after its move (paper
+        // Algorithm 1: r_t follows s_t+1), so one reading serves both.
+        if let Some(action) = previous {
+            reward_sum += f64::from(reward(sensors.ranges, action, collided, &rewards));
+        }
+        let action = Action::Discrete(agent.act(sensors.ranges, collided));
+        turning_steps += u64::from(action.is_turning());
+        collided = body
+            .drive(action.to_twist(&actions))
+            .map_err(|e| e.to_string())?
+            .collided;
+        previous = Some(action);
+    }
+    if let Some(action) = previous {
+        body.sense_into(&mut sensors);
+        reward_sum += f64::from(reward(sensors.ranges, action, collided, &rewards));
+    }
+    let stats = body.stats();
+    let per_step = |count: u64| count as f64 / steps.max(1) as f64;
+    Ok(Evaluation {
+        policy: policy.name().into(),
+        world: world_name,
+        seed: noise_seed,
+        steps,
+        exploration: None,
+        learn: false,
+        coverage: 100.0 * body.coverage().fraction(),
+        collisions: stats.collisions,
+        collisions_per_1k: (1000.0 * per_step(stats.collisions)) as f32,
+        turn_fraction: per_step(turning_steps) as f32,
+        distance_m: stats.distance_m as f32,
+        reward_sum: reward_sum as f32,
+    })
+}

@@ -1,0 +1,259 @@
+//! The report's `summary.md`: the protocol, the configs, the runs' provenance, the figures and
+//! the tables, all from the run files. `docs/RESULTS.md` is stitched from these.
+
+use std::fmt::Write as _;
+
+use super::curves::CurveMetric;
+use super::load::Sweep;
+use super::tables::{EvalRow, Improvement};
+use crate::stats::{BOOTSTRAP_RESAMPLES, Estimate, REPORT_SEED};
+use crate::sweep::spec::CheckpointRule;
+
+fn interval(e: Estimate, decimals: usize) -> String {
+    format!(
+        "{:.d$} [{:.d$}, {:.d$}]",
+        e.value,
+        e.low,
+        e.high,
+        d = decimals
+    )
+}
+
+fn list<T: ToString>(items: &[T]) -> String {
+    items
+        .iter()
+        .map(T::to_string)
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+fn duration(seconds: f64) -> String {
+    let s = seconds.round() as u64;
+    if s >= 3600 {
+        format!("{}h{:02}m", s / 3600, s / 60 % 60)
+    } else {
+        format!("{}m{:02}s", s / 60, s % 60)
+    }
+}
+
+/// The Markdown summary.
+pub fn summary(
+    sweep: &Sweep,
+    figures: &[(CurveMetric, String)],
+    rows: &[EvalRow],
+    improvements: &[Improvement],
+) -> String {
+    let spec = &sweep.spec;
+    let protocol = &spec.evaluation;
+    let mut md = String::new();
+    let _ = writeln!(md, "# Sweep `{}`\n", spec.name);
+    if !spec.description.is_empty() {
+        let _ = writeln!(md, "{}\n", spec.description);
+    }
+    let _ = writeln!(
+        md,
+        "Made with `mdrl sweep SWEEP.json` (the sweep file as it started is `sweep.json` in the sweep \
+         directory) and drawn with `mdrl report {}`. Every number below is read from the run files.\n",
+        sweep.dir.display()
+    );
+
+    let _ = writeln!(md, "## Protocol (fixed before training)\n");
+    match &spec.checkpoint {
+        CheckpointRule::Final => {
+            let _ = writeln!(md, "- Checkpoint rule: the final weights of each run.");
+        }
+        CheckpointRule::BestValidation {
+            seeds,
+            steps,
+            epsilon,
+            max_collisions_per_1k,
+            from_step,
+        } => {
+            let _ = writeln!(
+                md,
+                "- Checkpoint rule: every kept checkpoint from step {from_step} on drives {steps} steps frozen at ε = {epsilon} \
+                 in the run's own training world with validation seeds {}; among those at or under \
+                 {max_collisions_per_1k} collisions per 1,000 steps on every seed, the one with the highest lowest coverage \
+                 (the final weights when none is eligible).",
+                list(seeds)
+            );
+        }
+    }
+    let _ = writeln!(
+        md,
+        "- Evaluation: frozen, {} steps from each world's start pose, in {} × evaluation seeds {} × ε {}.",
+        protocol.steps,
+        list(&protocol.worlds),
+        list(&protocol.seeds),
+        list(&protocol.epsilons)
+    );
+    if !spec.baselines.is_empty() {
+        let _ = writeln!(
+            md,
+            "- Baselines: {} on the same worlds and evaluation seeds, one replica per training seed (its own random \
+             choices seeded by the pair of seeds), so their scores form the same runs × seeds matrix.",
+            list(&spec.baselines)
+        );
+    }
+    let _ = writeln!(
+        md,
+        "- Statistics: the interquartile mean (IQM) over runs × evaluation seeds with 95 % stratified-bootstrap \
+         intervals (runs resampled within each evaluation seed; Agarwal et al. 2021); curves are the mean over \
+         training seeds with 95 % percentile-bootstrap bands. {BOOTSTRAP_RESAMPLES} resamples, seed {REPORT_SEED}.\n"
+    );
+
+    let _ = writeln!(md, "## Configs\n");
+    let _ = writeln!(
+        md,
+        "| config | run config (a preset and what changes from it) |\n| --- | --- |"
+    );
+    for named in &spec.configs {
+        let _ = writeln!(md, "| {} | `{}` |", named.name, named.config);
+    }
+
+    let _ = writeln!(md, "\n## Runs\n");
+    let _ = writeln!(
+        md,
+        "| config | runs trained | wall time per run (median, range) | machines | commits |\n| --- | --- | --- | --- | --- |"
+    );
+    for group in sweep.groups.iter().filter(|g| !g.baseline) {
+        let records: Vec<_> = group
+            .runs
+            .iter()
+            .filter_map(|r| r.record.as_ref())
+            .collect();
+        let finished: Vec<_> = records.iter().filter(|r| r.finished).collect();
+        let mut walls: Vec<f64> = finished.iter().map(|r| r.wall_s).collect();
+        walls.sort_by(f64::total_cmp);
+        let wall = if walls.is_empty() {
+            "–".to_string()
+        } else {
+            format!(
+                "{} ({} to {})",
+                duration(walls[walls.len() / 2]),
+                duration(walls[0]),
+                duration(walls[walls.len() - 1])
+            )
+        };
+        let mut machines: Vec<String> = records
+            .iter()
+            .flat_map(|r| r.segments.iter())
+            .map(|s| format!("{} ({} cores)", s.machine.cpu, s.machine.cores))
+            .collect();
+        machines.sort();
+        machines.dedup();
+        let mut commits: Vec<String> = records
+            .iter()
+            .flat_map(|r| r.segments.iter())
+            .map(|s| s.commit.chars().take(12).collect())
+            .collect();
+        commits.sort();
+        commits.dedup();
+        let _ = writeln!(
+            md,
+            "| {} | {} of {} | {wall} | {} | {} |",
+            group.name,
+            finished.len(),
+            spec.seeds.len(),
+            machines.join("; "),
+            commits.join(", ")
+        );
+    }
+
+    if !figures.is_empty() {
+        let _ = writeln!(
+            md,
+            "\n## Learning curves (training world, during training)\n"
+        );
+        for (metric, stem) in figures {
+            let _ = writeln!(md, "![{}]({stem}.svg)\n", metric.title);
+        }
+    }
+
+    let _ = writeln!(md, "## Evaluation\n");
+    if rows.is_empty() {
+        let _ = writeln!(md, "No run has finished its evaluation yet.\n");
+    }
+    for world in &protocol.worlds {
+        let label = crate::sweep::layout::world_label(world);
+        for &epsilon in &protocol.epsilons {
+            let these: Vec<_> = rows
+                .iter()
+                .filter(|r| r.world == label && r.epsilon == epsilon)
+                .collect();
+            if these.is_empty() {
+                continue;
+            }
+            let _ = writeln!(
+                md,
+                "### `{label}`, learnt policies at ε = {epsilon}\n\n| policy | runs × seeds | coverage, % (IQM [95 % CI]) | collisions per 1,000 steps | turning share |\n| --- | --- | --- | --- | --- |"
+            );
+            for r in these {
+                let name = if r.baseline {
+                    format!("{} (baseline)", r.policy)
+                } else {
+                    format!("**{}**", r.policy)
+                };
+                let _ = writeln!(
+                    md,
+                    "| {name} | {} × {} | {} | {} | {} |",
+                    r.runs,
+                    r.tasks,
+                    interval(r.coverage, 1),
+                    interval(r.collisions, 1),
+                    interval(r.turning, 2)
+                );
+            }
+            let _ = writeln!(md);
+        }
+    }
+
+    if !improvements.is_empty() {
+        let _ = writeln!(
+            md,
+            "## Probability of improvement\n\nP(a run of X covers more of the world than a run of Y on an evaluation seed), averaged over \
+             the seeds, with a 95 % stratified-bootstrap interval. 0.5 is no difference; an interval that excludes 0.5 is a \
+             difference these runs can tell.\n\n| world | ε | X | Y | runs | P(X > Y) |\n| --- | --- | --- | --- | --- | --- |"
+        );
+        for i in improvements {
+            let _ = writeln!(
+                md,
+                "| {} | {} | {} | {} | {} and {} | {} |",
+                i.world,
+                i.epsilon,
+                i.x,
+                i.y,
+                i.runs.0,
+                i.runs.1,
+                interval(i.probability, 2)
+            );
+        }
+        let _ = writeln!(md);
+    }
+
+    let chosen: Vec<_> = sweep
+        .groups
+        .iter()
+        .filter(|g| !g.baseline)
+        .flat_map(|g| {
+            g.runs
+                .iter()
+                .filter_map(move |r| Some((g, r.seed, r.choice.as_ref()?)))
+        })
+        .collect();
+    if !chosen.is_empty() {
+        let _ = writeln!(
+            md,
+            "## Chosen weights\n\n| config | seed | step | why |\n| --- | --- | --- | --- |"
+        );
+        for (group, seed, choice) in chosen {
+            let _ = writeln!(
+                md,
+                "| {} | {seed} | {} | {} |",
+                group.name, choice.step, choice.reason
+            );
+        }
+        let _ = writeln!(md);
+    }
+    md
+}

@@ -1,0 +1,145 @@
+//! The local executor: the sweep's tasks on this machine, `jobs` at a time. A task is one run
+//! (train, choose its weights, evaluate them) or one baseline replica. Run again after a kill,
+//! the same tasks skip what their files say is done and resume what is not.
+
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::{Arc, Mutex};
+use std::time::Instant;
+
+use mdrl_core::BaselinePolicy;
+
+use super::evaluate_task::{self, INTERRUPTED};
+use super::layout;
+use super::spec::SweepSpec;
+use super::train_task::{self, Trained};
+
+/// One unit of work.
+#[derive(Debug, Clone)]
+pub enum Task {
+    /// Train `configs[index]` with `seed`, choose its weights and evaluate them.
+    Run {
+        /// Index into the spec's configs.
+        index: usize,
+        /// Training seed.
+        seed: u64,
+    },
+    /// Evaluate a baseline's replica of one training seed.
+    Baseline {
+        /// The policy.
+        policy: BaselinePolicy,
+        /// The training seed it stands beside.
+        seed: u64,
+    },
+}
+
+impl Task {
+    /// Every task of a sweep: the runs config by config, then the baselines.
+    pub fn all(spec: &SweepSpec) -> Vec<Task> {
+        let runs = (0..spec.configs.len()).flat_map(|index| {
+            spec.seeds
+                .iter()
+                .map(move |&seed| Task::Run { index, seed })
+        });
+        let baselines = spec.baseline_policies().into_iter().flat_map(|policy| {
+            spec.seeds
+                .iter()
+                .map(move |&seed| Task::Baseline { policy, seed })
+        });
+        runs.chain(baselines).collect()
+    }
+
+    /// What the task is, for the log.
+    pub fn label(&self, spec: &SweepSpec) -> String {
+        match self {
+            Task::Run { index, seed } => format!("{} seed {seed}", spec.configs[*index].name),
+            Task::Baseline { policy, seed } => format!("baseline {} seed {seed}", policy.name()),
+        }
+    }
+
+    /// Its folder in the sweep directory.
+    pub fn dir(&self, spec: &SweepSpec, sweep: &Path) -> PathBuf {
+        match self {
+            Task::Run { index, seed } => layout::run_dir(sweep, &spec.configs[*index].name, *seed),
+            Task::Baseline { policy, seed } => layout::baseline_dir(sweep, policy.name(), *seed),
+        }
+    }
+}
+
+/// Does one task to the end, or until `stop`; the line to log.
+pub fn run_task(
+    spec: &SweepSpec,
+    sweep: &Path,
+    task: &Task,
+    stop: &AtomicBool,
+) -> Result<String, String> {
+    let started = Instant::now();
+    match task {
+        Task::Run { index, seed } => {
+            let dir = task.dir(spec, sweep);
+            let config = spec.run_config(*index, *seed).map_err(|e| e.to_string())?;
+            let trained =
+                train_task::train(&dir, &spec.configs[*index].name, config.clone(), stop)?;
+            if trained == Trained::Interrupted {
+                return Err(INTERRUPTED.into());
+            }
+            let choice = evaluate_task::choose(spec, &dir, &config, stop)?;
+            evaluate_task::evaluate_run(spec, &dir, &choice, stop)?;
+            Ok(format!(
+                "{} ({:.0} s): weights of step {} ({})",
+                if trained == Trained::AlreadyDone {
+                    "already trained"
+                } else {
+                    "trained"
+                },
+                started.elapsed().as_secs_f64(),
+                choice.step,
+                choice.reason
+            ))
+        }
+        Task::Baseline { policy, seed } => {
+            evaluate_task::evaluate_baseline_replica(spec, sweep, *policy, *seed, stop)?;
+            Ok(format!(
+                "evaluated ({:.1} s)",
+                started.elapsed().as_secs_f64()
+            ))
+        }
+    }
+}
+
+/// Runs every task, `jobs` at a time; the tasks that failed, with why. An interruption lets
+/// every task save and return, and is reported as their failure.
+pub fn run_all(
+    spec: &SweepSpec,
+    sweep: &Path,
+    jobs: usize,
+    stop: Arc<AtomicBool>,
+) -> Vec<(String, String)> {
+    let tasks = Task::all(spec);
+    let next = AtomicUsize::new(0);
+    let failures = Mutex::new(Vec::new());
+    let total = tasks.len();
+    std::thread::scope(|scope| {
+        for _ in 0..jobs.min(total).max(1) {
+            scope.spawn(|| {
+                loop {
+                    let i = next.fetch_add(1, Ordering::SeqCst);
+                    if i >= total || stop.load(Ordering::SeqCst) {
+                        break;
+                    }
+                    let task = &tasks[i];
+                    let label = task.label(spec);
+                    eprintln!("[{}/{total}] {label}: started", i + 1);
+                    match run_task(spec, sweep, task, &stop) {
+                        Ok(line) => eprintln!("[{}/{total}] {label}: {line}", i + 1),
+                        Err(why) => {
+                            eprintln!("[{}/{total}] {label}: {why}", i + 1);
+                            failures.lock().expect("failures lock").push((label, why));
+                        }
+                    }
+                }
+            });
+        }
+    });
+    failures.into_inner().expect("failures lock")
+}

@@ -1,0 +1,320 @@
+//! `mdrl sweep` and `mdrl report` end to end: a tiny sweep (2 configs × 2 seeds × 300 steps)
+//! trained, evaluated and reported; a sweep killed mid-run and run again, with no window
+//! duplicated or missing and no finished run trained again; and bad sweep files refused by
+//! field.
+
+mod common;
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+
+use common::{TempDir, mdrl, ok};
+use serde_json::Value;
+
+/// A sweep file of two small DQN configs (n = 1 and n = 4), `steps` each, two seeds, records
+/// every 50 steps and checkpoints every 100.
+fn write_sweep(dir: &Path, steps: u64) -> PathBuf {
+    let config = |n: u32| {
+        format!(
+            r#"{{"preset": "dqn-n8", "steps": {steps}, "learning_starts": 50, "metrics_window": 50,
+                "checkpoint_every": 100, "memory": {{"stack_frames": {n}, "replay_capacity": 500}},
+                "dqn": {{"batch_size": 4}}}}"#
+        )
+    };
+    let text = format!(
+        r#"{{
+        "name": "tiny",
+        "configs": [{{"name": "n1", "config": {}}}, {{"name": "n4", "config": {}}}],
+        "seeds": [1, 2],
+        "checkpoint": {{"rule": "best_validation", "seeds": [900], "steps": 60, "epsilon": 0.05,
+                        "max_collisions_per_1k": 1000}},
+        "evaluation": {{"worlds": ["simple", "complex"], "seeds": [7, 8], "epsilons": [0, 0.05], "steps": 80}},
+        "baselines": ["random", "forward", "wander"],
+        "comparisons": [["n4", "n1"]]
+    }}"#,
+        config(1),
+        config(4)
+    );
+    let path = dir.join(format!("tiny-{steps}.json"));
+    std::fs::write(&path, text).unwrap();
+    path
+}
+
+fn metric_steps(run: &Path) -> Vec<u64> {
+    std::fs::read_to_string(run.join("metrics.jsonl"))
+        .unwrap()
+        .lines()
+        .map(|line| {
+            serde_json::from_str::<Value>(line).unwrap()["step"]
+                .as_u64()
+                .unwrap()
+        })
+        .collect()
+}
+
+/// The steps of the records written so far, skipping a line caught half-written.
+fn steps_so_far(run: &Path) -> Vec<u64> {
+    std::fs::read_to_string(run.join("metrics.jsonl"))
+        .unwrap_or_default()
+        .lines()
+        .filter_map(|line| serde_json::from_str::<Value>(line).ok()?["step"].as_u64())
+        .collect()
+}
+
+fn run_record(run: &Path) -> Value {
+    serde_json::from_slice(&std::fs::read(run.join("run.json")).unwrap()).unwrap()
+}
+
+#[test]
+fn a_tiny_sweep_trains_evaluates_and_reports() {
+    let tmp = TempDir::new("sweep-tiny");
+    let sweep = write_sweep(&tmp.0, 300);
+    let out = tmp.0.join("tiny");
+    ok(&[
+        "sweep",
+        sweep.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--jobs",
+        "2",
+    ]);
+    for config in ["n1", "n4"] {
+        for seed in [1, 2] {
+            let run = out.join(format!("runs/{config}/seed-{seed}"));
+            assert_eq!(
+                metric_steps(&run),
+                (1..=6).map(|i| i * 50).collect::<Vec<_>>()
+            );
+            let record = run_record(&run);
+            assert_eq!(record["finished"], true);
+            assert!(record["segments"][0]["machine"]["cores"].as_u64().unwrap() >= 1);
+            assert!(!record["segments"][0]["commit"].as_str().unwrap().is_empty());
+            let choice: Value =
+                serde_json::from_slice(&std::fs::read(run.join("choice.json")).unwrap()).unwrap();
+            assert_eq!(
+                choice["candidates"].as_array().unwrap().len(),
+                3,
+                "checkpoints 100, 200, 300"
+            );
+            // 2 worlds × 2 ε × 2 seeds.
+            assert_eq!(std::fs::read_dir(run.join("eval")).unwrap().count(), 8);
+        }
+    }
+    // The same sweep again does nothing: every file says it is done.
+    let before = std::fs::read(out.join("runs/n1/seed-1/run.json")).unwrap();
+    ok(&[
+        "sweep",
+        sweep.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(
+        std::fs::read(out.join("runs/n1/seed-1/run.json")).unwrap(),
+        before
+    );
+
+    let printed = ok(&["report", out.to_str().unwrap()]);
+    let report = out.join("report");
+    for name in [
+        "summary.md",
+        "curves.csv",
+        "evaluation.csv",
+        "evaluations.csv",
+        "improvement.csv",
+        "curves-reward_window.svg",
+        "curves-reward_window.png",
+        "curves-coverage.svg",
+    ] {
+        assert!(
+            report.join(name).is_file(),
+            "{name} missing; printed {printed}"
+        );
+    }
+    let table = std::fs::read_to_string(report.join("evaluation.csv")).unwrap();
+    // 2 worlds × 2 ε × (2 configs + 3 baselines), each over 2 runs × 2 seeds.
+    let rows: Vec<&str> = table.lines().skip(1).collect();
+    assert_eq!(rows.len(), 20, "{table}");
+    assert!(
+        rows.iter()
+            .all(|r| r.split(',').nth(4) == Some("2") && r.split(',').nth(5) == Some("2")),
+        "{table}"
+    );
+    // Constant forward has no random choices: every replica scores the same, so its interval
+    // is a point.
+    let forward = rows.iter().find(|r| r.contains(",forward,")).unwrap();
+    let cells: Vec<&str> = forward.split(',').collect();
+    assert_eq!((cells[6], cells[7]), (cells[7], cells[8]), "{forward}");
+    let drives = std::fs::read_to_string(report.join("evaluations.csv")).unwrap();
+    assert_eq!(
+        drives.lines().count(),
+        1 + 4 * 8 + 3 * 2 * 4,
+        "a line per drive"
+    );
+    let improvement = std::fs::read_to_string(report.join("improvement.csv")).unwrap();
+    assert_eq!(
+        improvement.lines().count(),
+        1 + 4,
+        "n4 against n1 per world and ε"
+    );
+    let summary = std::fs::read_to_string(report.join("summary.md")).unwrap();
+    for needle in [
+        "## Protocol",
+        "### `complex`, learnt policies at ε = 0.05",
+        "wander (baseline)",
+        "## Probability of improvement",
+        "2 of 2",
+        "(curves-coverage.svg)",
+    ] {
+        assert!(
+            summary.contains(needle),
+            "summary lacks {needle:?}:\n{summary}"
+        );
+    }
+    let curves = std::fs::read_to_string(report.join("curves.csv")).unwrap();
+    assert_eq!(
+        curves.lines().count(),
+        1 + 2 * 5 * 6,
+        "2 configs × 5 metrics × 6 windows"
+    );
+}
+
+#[test]
+fn a_killed_sweep_resumes_without_duplicating_or_losing_a_window() {
+    let tmp = TempDir::new("sweep-kill");
+    let sweep = write_sweep(&tmp.0, 600);
+    let out = tmp.0.join("tiny");
+    let mut child = Command::new(env!("CARGO_BIN_EXE_mdrl"))
+        .args([
+            "sweep",
+            sweep.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ])
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    // Kill it once the first run is finished and the second has a checkpoint and metrics
+    // beyond it: mid-run, with work since its checkpoint that must be dropped and redone.
+    let first = out.join("runs/n1/seed-1");
+    let second = out.join("runs/n1/seed-2");
+    let deadline = Instant::now() + Duration::from_secs(300);
+    loop {
+        let first_done = std::fs::read(first.join("run.json"))
+            .ok()
+            .and_then(|b| serde_json::from_slice::<Value>(&b).ok())
+            .is_some_and(|r| r["finished"] == true);
+        let second_mid = second.join("checkpoint.bin").is_file()
+            && steps_so_far(&second)
+                .last()
+                .is_some_and(|&s| !s.is_multiple_of(100) && s < 600);
+        if first_done && second_mid {
+            break;
+        }
+        assert!(
+            Instant::now() < deadline,
+            "the sweep never reached the middle of its second run"
+        );
+        assert!(
+            child.try_wait().unwrap().is_none(),
+            "the sweep ended before it could be killed"
+        );
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    child.kill().unwrap();
+    child.wait().unwrap();
+    let first_metrics = std::fs::read(first.join("metrics.jsonl")).unwrap();
+
+    ok(&[
+        "sweep",
+        sweep.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    let windows: Vec<u64> = (1..=12).map(|i| i * 50).collect();
+    for config in ["n1", "n4"] {
+        for seed in [1, 2] {
+            let run = out.join(format!("runs/{config}/seed-{seed}"));
+            assert_eq!(metric_steps(&run), windows, "{config} seed {seed}");
+            assert_eq!(run_record(&run)["finished"], true);
+        }
+    }
+    assert_eq!(
+        std::fs::read(first.join("metrics.jsonl")).unwrap(),
+        first_metrics,
+        "not retrained"
+    );
+    assert_eq!(run_record(&first)["segments"].as_array().unwrap().len(), 1);
+    let resumed = run_record(&second);
+    let segments = resumed["segments"].as_array().unwrap();
+    assert_eq!(segments.len(), 2, "trained, killed, resumed: {resumed}");
+    let resumed_from = segments[1]["from_step"].as_u64().unwrap();
+    assert!(
+        resumed_from > 0 && resumed_from.is_multiple_of(100),
+        "resumed from its checkpoint: {resumed}"
+    );
+}
+
+#[test]
+fn bad_sweep_files_are_refused_naming_the_field() {
+    let tmp = TempDir::new("sweep-bad");
+    let good = std::fs::read_to_string(write_sweep(&tmp.0, 300)).unwrap();
+    let refused = |text: &str| {
+        let path = tmp.0.join("bad.json");
+        std::fs::write(&path, text).unwrap();
+        let output = mdrl(&[
+            "sweep",
+            path.to_str().unwrap(),
+            "--out",
+            tmp.0.join("out").to_str().unwrap(),
+        ]);
+        assert_eq!(output.status.code(), Some(2));
+        let stderr = String::from_utf8_lossy(&output.stderr).into_owned();
+        assert!(!stderr.contains("panicked"), "{stderr}");
+        stderr
+    };
+    let e = refused(&good.replace("\"batch_size\": 4", "\"batch_size\": 0"));
+    assert!(e.contains("configs[0].config.dqn.batch_size"), "{e}");
+    let e = refused(&good.replace("\"seeds\": [900]", "\"seeds\": [7]"));
+    assert!(e.contains("checkpoint.seeds[0]"), "{e}");
+    let e = refused(&good.replace("\"complex\"]", "\"atlantis\"]"));
+    assert!(e.contains("evaluation.worlds[1]"), "{e}");
+    let e = refused("{\"name\": \"x\"}");
+    assert!(e.contains("configs"), "{e}");
+    assert!(
+        !tmp.0.join("out").exists(),
+        "nothing written for a refused sweep"
+    );
+
+    // Once a sweep has started, its protocol is fixed: the same name with other seeds is refused.
+    let out = tmp.0.join("started");
+    let path = tmp.0.join("good.json");
+    std::fs::write(&path, good.replace("\"steps\": 300", "\"steps\": 60")).unwrap();
+    ok(&[
+        "sweep",
+        path.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    std::fs::write(
+        &path,
+        good.replace("\"steps\": 300", "\"steps\": 60")
+            .replace("[7, 8]", "[7, 9]"),
+    )
+    .unwrap();
+    let output = mdrl(&[
+        "sweep",
+        path.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert_eq!(output.status.code(), Some(2), "{stderr}");
+    assert!(
+        stderr.contains("differs from") && stderr.contains("sweep.json"),
+        "{stderr}"
+    );
+    let e = mdrl(&["report", tmp.0.join("nothing").to_str().unwrap()]);
+    assert!(String::from_utf8_lossy(&e.stderr).contains("SWEEP_DIR"));
+}
