@@ -2,7 +2,7 @@
 # The learning experiment (not part of CI): train DQN with n = 8 on `simple`, choose the
 # checkpoint on a validation run, then compare that policy with a random and a
 # constant-forward policy on coverage and collisions, on other seeds of `simple` and in the
-# unseen `complex`. Figures go into docs/RESULTS.md.
+# unseen `complex`. Figures go into docs/EARLY_RUNS.md.
 #
 #   bash scripts/experiment.sh [CONFIG]      (default: the paper's dqn-n8 preset, 100,000 steps)
 #   bash scripts/experiment.sh --evaluate RUN_DIR    (only the choice and the comparison)

@@ -175,6 +175,9 @@ pub struct SweepArgs {
     #[arg(long, default_value_t = 1, allow_negative_numbers = true,
           value_parser = clap::value_parser!(u64).range(1..=256))]
     pub jobs: u64,
+    /// Check the sweep file and list its tasks with what is done of each; train nothing.
+    #[arg(long)]
+    pub dry_run: bool,
 }
 
 #[derive(Debug, clap::Args)]

@@ -45,7 +45,7 @@ async fn health_worlds_and_presets_answer() {
             mdrl_learn::RunConfig::preset(preset["name"].as_str().unwrap()).unwrap()
         );
     }
-    assert_eq!(presets.as_array().unwrap().len(), 4);
+    assert_eq!(presets.as_array().unwrap().len(), mdrl_learn::PRESETS.len());
 }
 
 #[tokio::test]

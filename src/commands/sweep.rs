@@ -18,6 +18,24 @@ pub fn run(args: SweepArgs) -> Result<(), String> {
         .out
         .clone()
         .unwrap_or_else(|| PathBuf::from("results").join(&spec.name));
+    if args.dry_run {
+        use std::io::Write as _;
+        let mut out = std::io::stdout().lock();
+        for task in local::Task::all(&spec) {
+            // A reader that stops early (`| head`) is not an error.
+            if writeln!(
+                out,
+                "{}: {}",
+                task.label(&spec),
+                local::progress(&spec, &dir, &task)
+            )
+            .is_err()
+            {
+                break;
+            }
+        }
+        return Ok(());
+    }
     pin_spec(&args.sweep, &spec, &dir)?;
     let stop = Arc::new(AtomicBool::new(false));
     {

@@ -52,8 +52,10 @@ pub fn summary(
     }
     let _ = writeln!(
         md,
-        "Made with `mdrl sweep SWEEP.json` (the sweep file as it started is `sweep.json` in the sweep \
-         directory) and drawn with `mdrl report {}`. Every number below is read from the run files.\n",
+        "Made with `mdrl sweep SWEEP.json` (in this repository `sweeps/{}.json`; the file as it started is \
+         `sweep.json` in the sweep directory) and drawn with `mdrl report {}`. Every number below is read \
+         from the run files.\n",
+        spec.name,
         sweep.dir.display()
     );
 
@@ -145,7 +147,14 @@ pub fn summary(
         let mut commits: Vec<String> = records
             .iter()
             .flat_map(|r| r.segments.iter())
-            .map(|s| s.commit.chars().take(12).collect())
+            .map(|s| {
+                let short: String = s.commit.chars().take(12).collect();
+                if s.commit.ends_with("-dirty") {
+                    format!("{short}-dirty")
+                } else {
+                    short
+                }
+            })
             .collect();
         commits.sort();
         commits.dedup();

@@ -66,6 +66,30 @@ impl Task {
     }
 }
 
+/// What is done of `task`, in words, from its files.
+pub fn progress(spec: &SweepSpec, sweep: &Path, task: &Task) -> String {
+    let dir = task.dir(spec, sweep);
+    let drives = std::fs::read_dir(dir.join("eval")).map_or(0, |d| d.count());
+    let protocol = &spec.evaluation;
+    let per_world = protocol.seeds.len() * protocol.worlds.len();
+    match task {
+        Task::Run { .. } => {
+            let record: Option<layout::RunRecord> =
+                layout::read_json(&dir.join(layout::RUN_RECORD));
+            let training = match record {
+                Some(r) if r.finished => format!("trained {} steps", r.steps),
+                Some(r) => format!("training, checkpoint at step {}", r.steps),
+                None => "not started".to_string(),
+            };
+            format!(
+                "{training}; {drives} of {} evaluation drives",
+                per_world * protocol.epsilons.len()
+            )
+        }
+        Task::Baseline { .. } => format!("{drives} of {per_world} evaluation drives"),
+    }
+}
+
 /// Does one task to the end, or until `stop`; the line to log.
 pub fn run_task(
     spec: &SweepSpec,

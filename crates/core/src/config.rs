@@ -217,6 +217,12 @@ pub struct FusionConfig {
     /// paper's presets; docs/DECISIONS.md). A contact at the body's side blocks Forward while
     /// the image looks open; with this on, the state shows it.
     pub bumpers: bool,
+    /// Encode a camera pixel with no reading as the farthest depth (byte 255) instead of 0
+    /// (our extension, off in the paper's presets; docs/DECISIONS.md). The camera returns
+    /// nothing both nearer than 0.5 m and beyond 5 m; with 0 for both, a long open view in a
+    /// large room reads like a wall at the lens, or like a pressed bumper. The near case is
+    /// the IR sensors' and bumpers' to show, and they still write their bands as before.
+    pub no_reading_as_far: bool,
 }
 
 impl Default for FusionConfig {
@@ -225,6 +231,7 @@ impl Default for FusionConfig {
             threshold_m: 0.5,
             band_columns: [27, 26, 27],
             bumpers: false,
+            no_reading_as_far: false,
         }
     }
 }
@@ -258,7 +265,7 @@ pub struct RewardConfig {
     pub collision_penalty: f32,
     /// A continuous action's `A_turning`: this times |turn|. 0 in the paper's reward (SPEC
     /// section 5), where turning costs a continuous policy nothing, so full gas with a steady
-    /// turn, a tight circle that never collides, earns the most (docs/RESULTS.md, "Pixel
+    /// turn, a tight circle that never collides, earns the most (docs/EARLY_RUNS.md, "Pixel
     /// DDPG"). Discrete turns cost 1 whatever this is.
     pub continuous_turn_penalty: f32,
     /// Added on a step that enters a floor cell the body has not been in for

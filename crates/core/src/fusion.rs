@@ -5,8 +5,10 @@
 //! band takes that reading. Nothing else is touched: no filtering, no normalisation beyond the
 //! byte encoding.
 //!
-//! Our one extension, off unless [`FusionConfig::bumpers`] is set: a pressed bumper is a range
-//! of 0 on its side, so it replaces its band the same way.
+//! Our extensions, off in the paper's presets: with [`FusionConfig::bumpers`], a pressed bumper
+//! is a range of 0 on its side, so it replaces its band the same way; with
+//! [`FusionConfig::no_reading_as_far`], a camera pixel with no reading is written as the
+//! farthest depth instead of 0, so that open space and contact do not look alike.
 
 use crate::config::FusionConfig;
 use crate::frame::{FRAME_HEIGHT, FRAME_WIDTH, Frame, encode_depth};
@@ -29,8 +31,12 @@ pub fn fuse_into(sensors: &RawSensors, config: &FusionConfig, frame: &mut Frame)
         "depth must be 80×60"
     );
     let pixels = frame.as_bytes_mut();
+    let no_reading = if config.no_reading_as_far { u8::MAX } else { 0 };
     for (out, &depth) in pixels.iter_mut().zip(&sensors.depth) {
-        *out = encode_depth(depth);
+        *out = match encode_depth(depth) {
+            0 => no_reading,
+            byte => byte,
+        };
     }
     let mut band_start = 0;
     for (band, &width) in config.band_columns.iter().enumerate() {
@@ -121,6 +127,35 @@ mod tests {
         assert_eq!(frame.get(30, 52), encode_depth(0.2));
         assert_eq!(frame.get(10, 53), encode_depth(0.45));
         assert_eq!(frame.get(10, 79), encode_depth(0.45));
+    }
+
+    #[test]
+    fn no_reading_is_written_as_far_only_when_asked_and_near_ranges_still_win() {
+        // Half the pixels have no reading (beyond 5 m, or nearer than the camera sees).
+        let depth: Vec<f32> = (0..FRAME_LEN)
+            .map(|i| if i % 2 == 0 { 0.0 } else { 2.0 })
+            .collect();
+        let sensors = RawSensors {
+            depth,
+            ranges: [0.3, 1.5, 1.5],
+            bumpers: [false, false, true],
+        };
+        let config = FusionConfig {
+            no_reading_as_far: true,
+            bumpers: true,
+            ..FusionConfig::default()
+        };
+        let paper = fuse(&sensors, &FusionConfig::default());
+        let far = fuse(&sensors, &config);
+        // The centre band is the camera's: 0 in the paper's encoding, 255 with the option.
+        assert_eq!(
+            (paper.get(10, 30), paper.get(10, 31)),
+            (0, encode_depth(2.0))
+        );
+        assert_eq!((far.get(10, 30), far.get(10, 31)), (255, encode_depth(2.0)));
+        // The left IR reads near and the right bumper is pressed: their bands are theirs.
+        assert!((0..27).all(|c| far.get(20, c) == encode_depth(0.3)));
+        assert!((53..80).all(|c| far.get(20, c) == 0));
     }
 
     #[test]

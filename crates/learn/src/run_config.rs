@@ -138,13 +138,36 @@ impl Default for RunConfig {
     }
 }
 
-/// The names of the paper's presets.
-pub const PRESETS: [&str; 4] = ["dqn-n1", "dqn-n5", "dqn-n8", "ddpg"];
+/// The names of the presets: the paper's experiments, then the project's own exploring DQN
+/// and DDPG (docs/DECISIONS.md, "The exploring presets").
+pub const PRESETS: [&str; 8] = [
+    "dqn-n1",
+    "dqn-n5",
+    "dqn-n8",
+    "ddpg",
+    "explore-dqn-n1",
+    "explore-dqn-n5",
+    "explore-dqn-n8",
+    "explore-ddpg",
+];
 
 impl RunConfig {
-    /// The paper's experiment `name`: `dqn-n1`, `dqn-n5`, `dqn-n8` (100,000 steps, replay
-    /// 50,000) or `ddpg` (n = 1, 20,000 steps, replay 20,000, window 100).
+    /// The preset `name`: the paper's experiments `dqn-n1`, `dqn-n5`, `dqn-n8` (100,000 steps,
+    /// replay 50,000) or `ddpg` (n = 1, 20,000 steps, replay 20,000, window 100), or the
+    /// project's exploring DQN `explore-dqn-n1`, `-n5`, `-n8` ([`RunConfig::explore_dqn`]) and
+    /// DDPG `explore-ddpg` ([`RunConfig::explore_ddpg`]).
     pub fn preset(name: &str) -> Option<Self> {
+        if name == "explore-ddpg" {
+            return Some(Self::explore_ddpg());
+        }
+        if let Some(n) = name.strip_prefix("explore-dqn-n") {
+            return match n {
+                "1" => Some(Self::explore_dqn(name, 1)),
+                "5" => Some(Self::explore_dqn(name, 5)),
+                "8" => Some(Self::explore_dqn(name, 8)),
+                _ => None,
+            };
+        }
         let dqn = |n: usize| Self {
             preset: name.to_string(),
             algorithm: Algorithm::Dqn,
@@ -182,6 +205,65 @@ impl RunConfig {
                 ..dqn(1)
             }),
             _ => None,
+        }
+    }
+
+    /// The project's exploring DQN with a memory of `n` frames: the paper's DQN preset with
+    /// every change below, each an option that is off in the paper's presets and argued in
+    /// docs/DECISIONS.md ("The exploring preset"):
+    /// - pressed bumpers in the fused frame, and a camera pixel with no reading written as far;
+    /// - a collision penalty of 3, and a novelty bonus of 1 for entering a 0.25 m cell not
+    ///   visited in the last 1,000 steps;
+    /// - Double DQN targets, the Huber loss, γ = 0.9, a learning rate of 2.5 × 10⁻⁴;
+    /// - 40,000 steps, one update every 4 steps, ε annealed over 30,000 steps, a checkpoint
+    ///   every 2,500 steps.
+    pub fn explore_dqn(name: &str, n: usize) -> Self {
+        let paper = Self::preset(&format!("dqn-n{n}")).expect("a paper preset");
+        Self {
+            preset: name.to_string(),
+            steps: 40_000,
+            train_every: 4,
+            checkpoint_every: 2_500,
+            dqn: DqnConfig {
+                learning_rate: 2.5e-4,
+                gamma: 0.9,
+                epsilon_anneal_steps: 30_000,
+                loss: crate::dqn::TdLoss::Huber,
+                double: true,
+                ..paper.dqn.clone()
+            },
+            reward: RewardConfig {
+                collision_penalty: 3.0,
+                novelty_bonus: 1.0,
+                novelty_window_steps: 1_000,
+                ..paper.reward.clone()
+            },
+            fusion: FusionConfig {
+                bumpers: true,
+                no_reading_as_far: true,
+                ..paper.fusion.clone()
+            },
+            ..paper
+        }
+    }
+
+    /// The project's exploring pixel DDPG: the paper's `ddpg` preset with the exploring DQN's
+    /// state and reward options (bumpers and far no-reading pixels in the frame, a collision
+    /// penalty of 3, the novelty bonus), and a turn that costs 1 × |turn| (SPEC section 5 sets
+    /// the continuous turn's cost to 0, and the paper's DDPG learns to circle for ever:
+    /// docs/EARLY_RUNS.md, "Pixel DDPG"). A circle stays in a handful of cells, so the novelty
+    /// bonus does not pay for it either.
+    pub fn explore_ddpg() -> Self {
+        let paper = Self::preset("ddpg").expect("the paper's ddpg preset");
+        let dqn = Self::explore_dqn("explore-dqn-n1", 1);
+        Self {
+            preset: "explore-ddpg".to_string(),
+            reward: RewardConfig {
+                continuous_turn_penalty: 1.0,
+                ..dqn.reward
+            },
+            fusion: dqn.fusion,
+            ..paper
         }
     }
 
@@ -317,6 +399,54 @@ mod tests {
             (20_000, 20_000, 100)
         );
         assert!(RunConfig::preset("ppo").is_none());
+    }
+
+    #[test]
+    fn every_option_beyond_the_paper_is_off_in_its_presets_and_named_in_ours() {
+        for name in ["dqn-n1", "dqn-n5", "dqn-n8", "ddpg"] {
+            let paper = RunConfig::preset(name).unwrap();
+            assert_eq!(paper.reward, RewardConfig::default(), "{name}");
+            assert_eq!(paper.fusion, FusionConfig::default(), "{name}");
+            assert_eq!(paper.dqn, DqnConfig::default(), "{name}");
+            assert_eq!(paper.train_every, 1, "{name}");
+        }
+        for n in [1, 5, 8] {
+            let ours = RunConfig::preset(&format!("explore-dqn-n{n}")).unwrap();
+            let paper = RunConfig::preset(&format!("dqn-n{n}")).unwrap();
+            assert_eq!(ours.memory, paper.memory, "the memory is the paper's");
+            assert!(ours.fusion.bumpers && ours.fusion.no_reading_as_far);
+            assert!(ours.reward.novelty_bonus > 0.0 && ours.reward.collision_penalty > 0.0);
+            assert!(ours.dqn.double);
+            // Everything not listed in RunConfig::explore_dqn is the paper's.
+            let unchanged = RunConfig {
+                preset: paper.preset.clone(),
+                steps: paper.steps,
+                train_every: paper.train_every,
+                checkpoint_every: paper.checkpoint_every,
+                dqn: paper.dqn.clone(),
+                reward: paper.reward.clone(),
+                fusion: paper.fusion.clone(),
+                ..ours.clone()
+            };
+            assert_eq!(unchanged, paper);
+        }
+        assert!(RunConfig::preset("explore-dqn-n3").is_none());
+        let ddpg = RunConfig::preset("explore-ddpg").unwrap();
+        let paper = RunConfig::preset("ddpg").unwrap();
+        assert_eq!(
+            (ddpg.algorithm, ddpg.steps, ddpg.ddpg.clone()),
+            (paper.algorithm, paper.steps, paper.ddpg.clone())
+        );
+        assert!(ddpg.reward.continuous_turn_penalty > 0.0 && ddpg.reward.novelty_bonus > 0.0);
+        assert_eq!(
+            RunConfig {
+                reward: paper.reward.clone(),
+                fusion: paper.fusion.clone(),
+                preset: paper.preset.clone(),
+                ..ddpg
+            },
+            paper
+        );
     }
 
     #[test]

@@ -1,0 +1,48 @@
+#!/usr/bin/env bash
+# Redraws the report of every sweep in results/ (`mdrl report`) and rebuilds docs/RESULTS.md
+# from their summaries, so that no figure in it is typed by hand.
+#
+#   bash scripts/results.sh
+#
+# The order in docs/RESULTS.md is that of sweeps/ORDER (one sweep name a line); sweeps not
+# named there follow in alphabetical order.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+cargo build --release -p mdrl --quiet
+mdrl=target/release/mdrl
+
+names=()
+if [ -f sweeps/ORDER ]; then
+  while read -r name; do
+    [ -n "$name" ] && [ -f "results/$name/sweep.json" ] && names+=("$name")
+  done < sweeps/ORDER
+fi
+for dir in results/*/; do
+  name=$(basename "$dir")
+  [ -f "results/$name/sweep.json" ] || continue
+  [[ " ${names[*]} " == *" $name "* ]] || names+=("$name")
+done
+
+out=docs/RESULTS.md
+{
+  echo "# Results"
+  echo
+  echo "Every table and figure below is drawn by \`mdrl report\` from the run files in \`results/\`,"
+  echo "rebuilt with \`bash scripts/results.sh\`. Each sweep says how it was made (\`mdrl sweep"
+  echo "sweeps/NAME.json\`), its protocol, its machines and commits. [EARLY_RUNS.md](EARLY_RUNS.md)"
+  echo "is the hand-transcribed log of the single-seed runs before sweeps existed."
+  if [ -f sweeps/FINDINGS.md ]; then
+    echo
+    cat sweeps/FINDINGS.md
+  fi
+} > "$out"
+for name in "${names[@]}"; do
+  "$mdrl" report "results/$name" > /dev/null
+  {
+    echo
+    # One heading level down, and figure links relative to docs/.
+    sed -e 's/^#/##/' -e "s#](curves-#](../results/$name/report/curves-#g" "results/$name/report/summary.md"
+  } >> "$out"
+  echo "drew results/$name/report"
+done
+echo "wrote $out"
