@@ -198,7 +198,7 @@ fn a_killed_sweep_resumes_without_duplicating_or_losing_a_window() {
     // Kill it once the first run is finished and the second has a checkpoint and metrics
     // beyond it: mid-run, with work since its checkpoint that must be dropped and redone.
     let first = out.join("runs/n1/seed-1");
-    let second = out.join("runs/n1/seed-2");
+    let second = out.join("runs/n4/seed-1");
     let deadline = Instant::now() + Duration::from_secs(300);
     loop {
         let first_done = std::fs::read(first.join("run.json"))

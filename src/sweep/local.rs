@@ -34,13 +34,15 @@ pub enum Task {
 }
 
 impl Task {
-    /// Every task of a sweep: the runs config by config, then the baselines.
+    /// Every task of a sweep: the runs seed by seed (every config's first seed, then every
+    /// config's second, so that a sweep stopped part way compares its configs on equal
+    /// footing), then the baselines.
     pub fn all(spec: &SweepSpec) -> Vec<Task> {
-        let runs = (0..spec.configs.len()).flat_map(|index| {
-            spec.seeds
-                .iter()
-                .map(move |&seed| Task::Run { index, seed })
-        });
+        let configs = spec.configs.len();
+        let runs = spec
+            .seeds
+            .iter()
+            .flat_map(move |&seed| (0..configs).map(move |index| Task::Run { index, seed }));
         let baselines = spec.baseline_policies().into_iter().flat_map(|policy| {
             spec.seeds
                 .iter()
