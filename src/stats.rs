@@ -154,8 +154,8 @@ mod tests {
 
     #[test]
     fn iqm_cuts_a_quarter_from_each_end_rounded_down() {
-        // 8 values: 2 cut from each end, the mean of 3, 4, 5, 6.
-        assert_eq!(iqm(&[100.0, 1.0, 5.0, 3.0, 4.0, 6.0, 2.0, -50.0]), 4.5);
+        // 8 values, sorted -50, 1, 2, 3, 4, 5, 6, 100: 2 cut from each end, the mean of 2 to 5.
+        assert_eq!(iqm(&[100.0, 1.0, 5.0, 3.0, 4.0, 6.0, 2.0, -50.0]), 3.5);
         // 5 values: 1 cut from each end, the mean of 2, 3, 4 (scipy's trim_mean gives 3.0).
         assert_eq!(iqm(&[5.0, 4.0, 3.0, 2.0, 1.0]), 3.0);
         // 3 values: nothing cut, so the plain mean.

@@ -156,6 +156,9 @@ impl SweepSpec {
     ) -> Result<Self, SpecError> {
         let value: serde_json::Value =
             serde_json::from_str(text).map_err(|e| error("", format!("not valid JSON: {e}")))?;
+        if !value.is_object() {
+            return Err(error("", "a sweep file must be a JSON object"));
+        }
         let spec: Self = serde_path_to_error::deserialize(value).map_err(|e| {
             error(
                 e.path().to_string().trim_start_matches('.'),
@@ -419,7 +422,7 @@ mod tests {
         );
         assert_eq!(
             field_of(&with("\"best_validation\"", "\"best\"")),
-            "checkpoint"
+            "checkpoint.rule"
         );
         assert_eq!(field_of(&with("\"wander\"", "\"spin\"")), "baselines[1]");
         assert_eq!(
