@@ -99,6 +99,20 @@ async fn bad_run_configs_are_refused_naming_the_field() {
         Some("memory.stack_frames"),
     )
     .await;
+    // Sizes that would abort the process (a replay of petabytes) or overflow on the training
+    // thread (band widths near usize::MAX) are bad fields, refused before anything starts.
+    refused(
+        &app,
+        r#"{"steps": 50, "memory": {"replay_capacity": 1000000000000}}"#,
+        Some("memory.replay_capacity"),
+    )
+    .await;
+    refused(
+        &app,
+        r#"{"fusion": {"band_columns": [18446744073709551615, 1, 80]}}"#,
+        Some("fusion.band_columns"),
+    )
+    .await;
     refused(&app, r#"{"world": "atlantis"}"#, Some("world")).await;
     refused(&app, r#"{"world": "../../etc/passwd"}"#, Some("world")).await;
     refused(&app, r#"{"algorithm": "ppo"}"#, Some("algorithm")).await;

@@ -240,8 +240,12 @@ impl FusionConfig {
     /// Checks that every field can work.
     pub fn validate(&self) -> Result<(), ConfigError> {
         non_negative("threshold_m", self.threshold_m)?;
-        let total: usize = self.band_columns.iter().sum();
-        if total != FRAME_WIDTH || self.band_columns.contains(&0) {
+        // Checked: widths near usize::MAX must be refused here, not overflow later.
+        let total = self
+            .band_columns
+            .iter()
+            .try_fold(0usize, |sum, &w| sum.checked_add(w));
+        if total != Some(FRAME_WIDTH) || self.band_columns.contains(&0) {
             return Err(ConfigError::new(
                 "band_columns",
                 format!(
@@ -385,13 +389,68 @@ impl MemoryConfig {
                 format!("must be at least 2, got {}", self.replay_capacity),
             ));
         }
+        if self.replay_capacity > MAX_REPLAY_CAPACITY {
+            return Err(ConfigError::new(
+                "replay_capacity",
+                format!(
+                    "must be at most {MAX_REPLAY_CAPACITY} transitions (a replay of {:.1} GB; \
+                     the paper's 50,000 take 0.24 GB), got {}",
+                    Self::replay_bytes_of(MAX_REPLAY_CAPACITY, MAX_STACK_FRAMES) as f64 / 1e9,
+                    self.replay_capacity
+                ),
+            ));
+        }
         Ok(())
     }
+
+    /// Bytes the replay memory of this config holds: every frame once (the ring of
+    /// `replay_capacity + stack_frames` frames of 80×60 bytes), an action (two f32) and a reward
+    /// (one f32) per transition. Valid configs stay far from overflow.
+    pub fn replay_bytes(&self) -> u64 {
+        Self::replay_bytes_of(self.replay_capacity, self.stack_frames)
+    }
+
+    fn replay_bytes_of(capacity: usize, stack: usize) -> u64 {
+        (capacity as u64 + stack as u64) * crate::frame::FRAME_LEN as u64 + capacity as u64 * 12
+    }
 }
+
+/// The largest replay a run may ask for: 1,000,000 transitions, 4.8 GB, twenty times the paper's
+/// 50,000. A bound checked before anything is allocated, so that a request for more than the
+/// machine holds is refused as a bad field instead of aborting the process that serves it.
+pub const MAX_REPLAY_CAPACITY: usize = 1_000_000;
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn sizes_that_would_overflow_or_exhaust_memory_are_refused_by_field() {
+        let huge = FusionConfig {
+            band_columns: [usize::MAX, 1, 80],
+            ..FusionConfig::default()
+        };
+        assert_eq!(huge.validate().unwrap_err().field, "band_columns");
+        let wrapping = FusionConfig {
+            band_columns: [usize::MAX - 1, 2, 80],
+            ..FusionConfig::default()
+        };
+        assert_eq!(wrapping.validate().unwrap_err().field, "band_columns");
+        let memory = |replay_capacity| MemoryConfig {
+            stack_frames: 16,
+            replay_capacity,
+        };
+        assert!(memory(MAX_REPLAY_CAPACITY).validate().is_ok());
+        for capacity in [MAX_REPLAY_CAPACITY + 1, 1_000_000_000_000, usize::MAX] {
+            let e = memory(capacity).validate().unwrap_err();
+            assert_eq!(e.field, "replay_capacity", "{capacity}");
+            assert!(e.message.contains("at most"), "{}", e.message);
+        }
+        assert_eq!(
+            MemoryConfig::default().replay_bytes(),
+            (50_008 * 4800 + 50_000 * 12) as u64
+        );
+    }
 
     #[test]
     fn defaults_are_the_papers_values() {

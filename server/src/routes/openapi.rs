@@ -265,7 +265,7 @@ pub fn openapi() -> Value {
                     "world": { "type": "string" },
                     "seed": { "type": "integer", "minimum": 0 },
                     "steps": { "type": "integer", "minimum": 1 },
-                    "memory": { "type": "object", "properties": { "stack_frames": { "type": "integer", "minimum": 1, "maximum": 16 }, "replay_capacity": { "type": "integer", "minimum": 1 } } }
+                    "memory": { "type": "object", "properties": { "stack_frames": { "type": "integer", "minimum": 1, "maximum": 16 }, "replay_capacity": { "type": "integer", "minimum": 2, "maximum": mdrl_core::MAX_REPLAY_CAPACITY, "description": "transitions; at most 1,000,000 (4.8 GB of frames)" } } }
                 }
             },
             "MetricRecord": {
