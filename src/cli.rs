@@ -258,6 +258,10 @@ pub struct EvalArgs {
     /// Print the result as one JSON object instead of a table.
     #[arg(long)]
     pub json: bool,
+    /// Also write every step (pose, action, Q values or actor output, ranges, bumpers,
+    /// collision, reward) to this file, one JSON object per line.
+    #[arg(long, value_name = "FILE")]
+    pub trace: Option<PathBuf>,
 }
 
 fn parse_preset(text: &str) -> Result<String, String> {

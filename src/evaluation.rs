@@ -54,11 +54,44 @@ pub struct LearntRun {
     pub learn: bool,
 }
 
+/// One step of a traced evaluation: where the body was, what the policy computed and did.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct TraceStep {
+    /// Steps taken, this one included.
+    pub step: u64,
+    /// The pose after the step: x, y (metres), yaw (radians).
+    pub pose: [f32; 3],
+    /// The action taken: `left`, `right`, `forward`, or `[turn, gas]` for DDPG.
+    pub action: serde_json::Value,
+    /// The policy's outputs for the state it acted on: Q of Left, Right, Forward, or the
+    /// actor's noiseless (turn, gas).
+    pub outputs: Vec<f32>,
+    /// The IR ranges after the step, `[left, centre, right]`, metres.
+    pub ranges: [f32; 3],
+    /// The bumpers pressed after the step.
+    pub bumpers: [bool; 3],
+    /// Whether the move collided.
+    pub collided: bool,
+    /// The step's reward.
+    pub reward: f32,
+}
+
 /// Runs trained weights in `world`. Learning, if asked, starts once a batch fits.
 pub fn evaluate_policy(
     policy: &Policy,
     world: World,
     run: LearntRun,
+) -> Result<Evaluation, String> {
+    evaluate_policy_traced(policy, world, run, |_| Ok(()))
+}
+
+/// [`evaluate_policy`], handing every step to `trace` (`mdrl eval --trace`), to see why a
+/// policy does what it does.
+pub fn evaluate_policy_traced(
+    policy: &Policy,
+    world: World,
+    run: LearntRun,
+    mut trace: impl FnMut(&TraceStep) -> Result<(), String>,
 ) -> Result<Evaluation, String> {
     let device = cpu_device();
     let world_name = world.name.clone();
@@ -90,11 +123,21 @@ pub fn evaluate_policy(
     trainer.set_learning(run.learn);
     let mut record = None;
     while !trainer.is_finished() {
-        record = trainer
-            .step(0.0)
-            .map_err(|e| e.to_string())?
-            .record
-            .or(record);
+        let report = trainer.step(0.0).map_err(|e| e.to_string())?;
+        trace(&TraceStep {
+            step: report.step,
+            pose: [report.pose.x, report.pose.y, report.pose.yaw],
+            action: match report.action {
+                Action::Discrete(a) => serde_json::json!(format!("{a:?}").to_lowercase()),
+                Action::Continuous(a) => serde_json::json!([a.turn, a.gas]),
+            },
+            outputs: report.outputs.values(),
+            ranges: report.ranges,
+            bumpers: report.bumpers,
+            collided: report.collided,
+            reward: report.reward,
+        })?;
+        record = report.record.or(record);
     }
     let record = record.expect("the last step closes the window");
     let stats = trainer.body().stats();

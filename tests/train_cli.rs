@@ -131,6 +131,44 @@ fn a_run_resumed_from_its_checkpoint_records_what_an_uninterrupted_run_records()
         "--learn",
     ]);
     assert!(report.contains("still learning"), "{report}");
+    // --trace: one line per step with what the policy saw and did.
+    let trace = split.join("trace.jsonl");
+    ok(&[
+        "eval",
+        "--weights",
+        weights.to_str().unwrap(),
+        "--world",
+        "simple",
+        "--steps",
+        "25",
+        "--trace",
+        trace.to_str().unwrap(),
+    ]);
+    let lines: Vec<serde_json::Value> = std::fs::read_to_string(&trace)
+        .unwrap()
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    assert_eq!(lines.len(), 25);
+    for (i, line) in lines.iter().enumerate() {
+        assert_eq!(line["step"], i as u64 + 1);
+        assert_eq!(
+            line["outputs"].as_array().unwrap().len(),
+            3,
+            "three Q values: {line}"
+        );
+        let action = line["action"].as_str().unwrap();
+        assert!(["left", "right", "forward"].contains(&action), "{line}");
+        // Frozen and greedy: the action is the one with the highest Q.
+        let q: Vec<f64> = line["outputs"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|v| v.as_f64().unwrap())
+            .collect();
+        let best = (0..3).max_by(|&a, &b| q[a].total_cmp(&q[b])).unwrap();
+        assert_eq!(action, ["left", "right", "forward"][best], "{line}");
+    }
 
     assert!(
         refused(&[

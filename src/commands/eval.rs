@@ -6,7 +6,7 @@ use std::time::Instant;
 use mdrl_learn::{Algorithm, Policy, cpu_device};
 
 use crate::cli::EvalArgs;
-use crate::evaluation::{LearntRun, evaluate_policy};
+use crate::evaluation::{LearntRun, evaluate_policy, evaluate_policy_traced};
 use crate::world_arg;
 
 pub fn run(args: EvalArgs) -> Result<(), String> {
@@ -19,7 +19,22 @@ pub fn run(args: EvalArgs) -> Result<(), String> {
         exploration: args.epsilon,
         learn: args.learn,
     };
-    let result = evaluate_policy(&policy, world, run)?;
+    let result = match &args.trace {
+        None => evaluate_policy(&policy, world, run)?,
+        Some(path) => {
+            use std::io::Write as _;
+            let file = std::fs::File::create(path)
+                .map_err(|e| format!("--trace {}: {e}", path.display()))?;
+            let mut out = std::io::BufWriter::new(file);
+            let result = evaluate_policy_traced(&policy, world, run, |step| {
+                let line = serde_json::to_string(step).expect("a trace step serialises");
+                writeln!(out, "{line}").map_err(|e| format!("--trace {}: {e}", path.display()))
+            })?;
+            out.flush()
+                .map_err(|e| format!("--trace {}: {e}", path.display()))?;
+            result
+        }
+    };
     let exploration = result.exploration.unwrap_or(0.0);
     if args.json {
         // One object on one line, for scripts that compare many weights files.

@@ -282,6 +282,11 @@ pub struct RewardConfig {
     /// entered are. A window keeps the bonus alive in a run that is never reset, where the
     /// training room is soon covered once.
     pub novelty_window_steps: u64,
+    /// Subtracted on a step that turns the other way from the step before (Left right after
+    /// Right, or Right after Left; discrete actions only). A DQN that dithers between the two
+    /// turns in a corner stays there for ever (`mdrl eval --trace`, docs/RESULTS.md); the
+    /// hand-written wanderer commits to a direction for a few steps. 0 in the paper's reward.
+    pub reversal_penalty: f32,
 }
 
 impl Default for RewardConfig {
@@ -293,6 +298,7 @@ impl Default for RewardConfig {
             novelty_bonus: 0.0,
             novelty_cell_m: 0.25,
             novelty_window_steps: 0,
+            reversal_penalty: 0.0,
         }
     }
 }
@@ -304,6 +310,7 @@ impl RewardConfig {
         non_negative("collision_penalty", self.collision_penalty)?;
         non_negative("continuous_turn_penalty", self.continuous_turn_penalty)?;
         non_negative("novelty_bonus", self.novelty_bonus)?;
+        non_negative("reversal_penalty", self.reversal_penalty)?;
         positive("novelty_cell_m", self.novelty_cell_m)?;
         if self.novelty_cell_m < 0.01 {
             return Err(ConfigError::new(

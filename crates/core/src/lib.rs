@@ -36,6 +36,6 @@ pub use frame_stack::{FrameStack, MAX_STACK_FRAMES};
 pub use fusion::fuse;
 pub use kinematics::{Pose, Twist, normalize_angle};
 pub use novelty::NoveltyMemory;
-pub use reward::reward;
+pub use reward::{reversal_penalty, reward};
 pub use rng::Rng;
 pub use sensors::{RANGE_CENTRE, RANGE_LEFT, RANGE_RIGHT, RawSensors};

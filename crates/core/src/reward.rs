@@ -27,6 +27,18 @@ pub fn reward(ranges: [f32; 3], action: Action, collided: bool, config: &RewardC
     external + forward - turning - penalty
 }
 
+/// The reversal penalty of a step that takes `action` after `previous`: the config's
+/// `reversal_penalty` when a discrete turn follows the opposite turn, else 0 (our extension,
+/// 0 in the paper's reward).
+pub fn reversal_penalty(previous: Option<Action>, action: Action, config: &RewardConfig) -> f32 {
+    use crate::action::DiscreteAction::{Left, Right};
+    match (previous, action) {
+        (Some(Action::Discrete(Left)), Action::Discrete(Right))
+        | (Some(Action::Discrete(Right)), Action::Discrete(Left)) => config.reversal_penalty,
+        _ => 0.0,
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -41,6 +53,23 @@ mod tests {
         assert!((r(DiscreteAction::Forward) - 2.75).abs() < 1e-6);
         assert!((r(DiscreteAction::Left) - 0.75).abs() < 1e-6);
         assert!((r(DiscreteAction::Right) - 0.75).abs() < 1e-6);
+    }
+
+    #[test]
+    fn only_a_turn_right_after_the_opposite_turn_pays_the_reversal_penalty() {
+        use DiscreteAction::{Forward, Left, Right};
+        let config = RewardConfig {
+            reversal_penalty: 2.0,
+            ..RewardConfig::default()
+        };
+        let d = Action::Discrete;
+        assert_eq!(reversal_penalty(Some(d(Left)), d(Right), &config), 2.0);
+        assert_eq!(reversal_penalty(Some(d(Right)), d(Left), &config), 2.0);
+        assert_eq!(reversal_penalty(Some(d(Left)), d(Left), &config), 0.0);
+        assert_eq!(reversal_penalty(Some(d(Forward)), d(Right), &config), 0.0);
+        assert_eq!(reversal_penalty(None, d(Right), &config), 0.0);
+        let paper = RewardConfig::default();
+        assert_eq!(reversal_penalty(Some(d(Left)), d(Right), &paper), 0.0);
     }
 
     #[test]

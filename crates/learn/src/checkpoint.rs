@@ -7,7 +7,7 @@
 use burn::optim::ModuleOptimizer;
 use burn::prelude::Device;
 use burn::tensor::Bytes;
-use mdrl_core::{Body, FRAME_LEN, Frame, FrameStack, NoveltyMemory, Rng};
+use mdrl_core::{Action, Body, FRAME_LEN, Frame, FrameStack, NoveltyMemory, Rng};
 use serde::{Deserialize, Serialize};
 
 use crate::container::Container;
@@ -32,6 +32,9 @@ struct TrainerState {
     /// Absent in checkpoints written before the novelty bonus existed (it was off there).
     #[serde(default)]
     novelty: NoveltyMemory,
+    /// Absent in checkpoints written before the reversal penalty existed.
+    #[serde(default)]
+    previous_action: Option<Action>,
 }
 
 /// Why a checkpoint could not be read back.
@@ -83,6 +86,7 @@ impl<B: Body> Trainer<B> {
             distance_m: self.distance_m,
             learning: self.learning,
             novelty: self.novelty.clone(),
+            previous_action: self.previous_action,
         };
         c.put(
             "state",
@@ -174,6 +178,7 @@ impl<B: Body> Trainer<B> {
         trainer.distance_m = state.distance_m;
         trainer.learning = state.learning;
         trainer.novelty = state.novelty;
+        trainer.previous_action = state.previous_action;
         Ok(trainer)
     }
 }

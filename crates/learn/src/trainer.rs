@@ -6,7 +6,7 @@
 use burn::prelude::Device;
 use mdrl_core::{
     Action, Body, BodyError, BodyErrorKind, ConfigError, ContinuousAction, FRAME_LEN, Frame,
-    FrameStack, NoveltyMemory, Pose, Rng, fusion, reward,
+    FrameStack, NoveltyMemory, Pose, Rng, fusion, reversal_penalty, reward,
 };
 
 use crate::ddpg::{self, DdpgAgent};
@@ -126,6 +126,8 @@ pub struct Trainer<B: Body> {
     pub(crate) learning: bool,
     /// The cells visited, for the novelty bonus (empty when it is off).
     pub(crate) novelty: NoveltyMemory,
+    /// The last step's action, for the reversal penalty.
+    pub(crate) previous_action: Option<Action>,
     /// Exploration set by hand (a viewer's ε slider), in place of the schedule.
     exploration_override: Option<f32>,
     batch: Batch,
@@ -170,6 +172,7 @@ impl<B: Body> Trainer<B> {
             distance_m: 0.0,
             learning: true,
             novelty: NoveltyMemory::default(),
+            previous_action: None,
             exploration_override: None,
             batch: Batch::default(),
             state: vec![0.0; n * FRAME_LEN],
@@ -303,9 +306,12 @@ impl<B: Body> Trainer<B> {
         fusion::fuse_into(&sensors, &self.config.fusion, &mut self.frame);
         self.step += 1;
         let pose = self.body.pose();
-        // Eq. 6, plus the novelty bonus when the run turns it on (0 in the paper's reward).
+        // Eq. 6, plus the novelty bonus and the reversal penalty when the run turns them on
+        // (both 0 in the paper's reward).
         let reward = reward(sensors.ranges, action, collided, &self.config.reward)
-            + self.novelty.visit(pose, self.step, &self.config.reward);
+            + self.novelty.visit(pose, self.step, &self.config.reward)
+            - reversal_penalty(self.previous_action, action, &self.config.reward);
+        self.previous_action = Some(action);
         self.stack.push(&self.frame);
         self.replay.push(stored, reward, &self.frame);
         self.distance_m +=

@@ -68,11 +68,25 @@ fn both_agents_train_a_few_steps_in_every_world() {
 
 #[test]
 fn a_resumed_run_continues_exactly_like_an_uninterrupted_one() {
+    resumes_exactly(small("dqn-n8", "simple"));
+}
+
+#[test]
+fn a_resumed_run_with_the_novelty_bonus_and_reversal_penalty_continues_exactly() {
+    // Their memories (the cells visited, the last action) are in the checkpoint: without them
+    // the resumed run's rewards, and so its replay, would differ.
+    let mut config = small("explore-dqn-n8", "simple");
+    config.reward.reversal_penalty = 2.0;
+    config.dqn.epsilon_anneal_steps = 100;
+    resumes_exactly(config);
+}
+
+fn resumes_exactly(mut config: RunConfig) {
     let device = cpu_device();
-    let mut config = small("dqn-n8", "simple");
     config.steps = 300;
     config.learning_starts = 50;
     config.metrics_window = 50;
+    config.train_every = 1;
 
     let mut straight = Trainer::new(config.clone(), body("simple", 9), &device).unwrap();
     let mut straight_records = Vec::new();
