@@ -11,8 +11,7 @@
 
 use mdrl_core::Rng;
 
-/// Resamples per interval; rliable's examples use 2,000 to 50,000. The intervals here move by
-/// under 0.1 percentage points of coverage between 10,000 and 50,000.
+/// Resamples per interval (a fixed choice, not tuned: no comparison with other counts was run).
 pub const BOOTSTRAP_RESAMPLES: usize = 10_000;
 
 /// The RNG stream of the report's resampling (any fixed seed would do; this one is written down

@@ -174,7 +174,8 @@ fn print_progress(
     let _ = std::io::stderr().flush();
 }
 
-fn format_duration(seconds: f64) -> String {
+/// `1h02m` or `3m07s`.
+pub fn format_duration(seconds: f64) -> String {
     let s = seconds as u64;
     if s >= 3600 {
         format!("{}h{:02}m", s / 3600, s / 60 % 60)

@@ -6,6 +6,7 @@ use std::fmt::Write as _;
 use super::curves::CurveMetric;
 use super::load::Sweep;
 use super::tables::{EvalRow, Improvement};
+use crate::commands::train::format_duration;
 use crate::stats::{BOOTSTRAP_RESAMPLES, Estimate, REPORT_SEED};
 use crate::sweep::spec::CheckpointRule;
 
@@ -25,15 +26,6 @@ fn list<T: ToString>(items: &[T]) -> String {
         .map(T::to_string)
         .collect::<Vec<_>>()
         .join(", ")
-}
-
-fn duration(seconds: f64) -> String {
-    let s = seconds.round() as u64;
-    if s >= 3600 {
-        format!("{}h{:02}m", s / 3600, s / 60 % 60)
-    } else {
-        format!("{}m{:02}s", s / 60, s % 60)
-    }
 }
 
 /// The Markdown summary.
@@ -132,9 +124,9 @@ pub fn summary(
         } else {
             format!(
                 "{} ({} to {})",
-                duration(walls[walls.len() / 2]),
-                duration(walls[0]),
-                duration(walls[walls.len() - 1])
+                format_duration(walls[walls.len() / 2]),
+                format_duration(walls[0]),
+                format_duration(walls[walls.len() - 1])
             )
         };
         let mut machines: Vec<String> = records

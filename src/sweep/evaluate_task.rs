@@ -7,8 +7,8 @@ use std::path::Path;
 use std::sync::atomic::{AtomicBool, Ordering};
 
 use mdrl_core::{BaselinePolicy, Rng};
-use mdrl_learn::RunConfig;
 use mdrl_learn::run_dir::files;
+use mdrl_learn::{Policy, RunConfig};
 
 use super::layout::{self, Candidate, Choice};
 use super::spec::{CheckpointRule, SweepSpec};
@@ -40,17 +40,19 @@ fn cached(
     Ok(result)
 }
 
-/// Drives the weights at `weights` (relative to `run`) in `world`.
-fn drive_learnt(
-    run: &Path,
-    weights: &str,
-    world: &str,
-    learnt: LearntRun,
-) -> Result<Evaluation, String> {
-    let policy = read_policy(&run.join(weights))?;
-    evaluate_policy(&policy, world_arg::resolve(world)?, learnt)
+/// The weights at `path`, read the first time a drive needs them: each run's weights file is
+/// read once, and not at all when every drive is already on disk.
+fn loaded<'a>(slot: &'a mut Option<Policy>, path: &Path) -> Result<&'a Policy, String> {
+    if slot.is_none() {
+        *slot = Some(read_policy(path)?);
+    }
+    Ok(slot.as_ref().expect("just filled"))
 }
 
+/// Drives `policy` in `world`.
+fn drive_learnt(policy: &Policy, world: &str, learnt: LearntRun) -> Result<Evaluation, String> {
+    evaluate_policy(policy, world_arg::resolve(world)?, learnt)
+}
 /// The steps of the kept checkpoints' weights in `run`, in order.
 fn kept_steps(run: &Path) -> Vec<u64> {
     let folder = run.join(files::WEIGHTS_HISTORY);
@@ -99,6 +101,7 @@ pub fn choose(
             let mut candidates = Vec::new();
             for step in kept_steps(run).into_iter().filter(|s| s >= from_step) {
                 let weights = files::weights_at(step);
+                let mut policy = None;
                 let mut candidate = Candidate {
                     step,
                     min_coverage: f32::INFINITY,
@@ -114,7 +117,11 @@ pub fn choose(
                     };
                     // The run's own training world: nothing is chosen on an evaluation world.
                     let result = cached(&layout::validation_file(run, step, seed), || {
-                        drive_learnt(run, &weights, &config.world, learnt)
+                        drive_learnt(
+                            loaded(&mut policy, &run.join(&weights))?,
+                            &config.world,
+                            learnt,
+                        )
                     })?;
                     candidate.min_coverage = candidate.min_coverage.min(result.coverage);
                     candidate.max_collisions_per_1k = candidate
@@ -173,6 +180,7 @@ pub fn evaluate_run(
     stop: &AtomicBool,
 ) -> Result<(), String> {
     let protocol = &spec.evaluation;
+    let mut policy = None;
     for world in &protocol.worlds {
         for &epsilon in &protocol.epsilons {
             for &seed in &protocol.seeds {
@@ -184,7 +192,11 @@ pub fn evaluate_run(
                     learn: false,
                 };
                 cached(&layout::eval_file(run, world, epsilon, seed), || {
-                    drive_learnt(run, &choice.weights, world, learnt)
+                    drive_learnt(
+                        loaded(&mut policy, &run.join(&choice.weights))?,
+                        world,
+                        learnt,
+                    )
                 })?;
             }
         }
