@@ -322,6 +322,9 @@ impl RewardConfig {
     }
 }
 
+/// The longest [`ActionConfig::turn_hold_steps`].
+pub const MAX_TURN_HOLD_STEPS: u32 = 32;
+
 /// How actions become velocity commands (SPEC section 1).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -334,6 +337,12 @@ pub struct ActionConfig {
     pub max_linear_mps: f32,
     /// Turn rate at continuous turn = ±1, rad/s (1.5).
     pub max_angular_radps: f32,
+    /// A discrete turn the policy chooses is held for this many control steps before the policy
+    /// chooses again (1: every step is chosen, the paper's loop). Each held step is still a
+    /// transition of its own in the replay. Our extension: a DQN that dithers between Left and
+    /// Right in a narrow gap stays there for ever (docs/RESULTS.md), while the hand-written
+    /// wanderer, which commits to 2 to 9 steps of one turn, gets out.
+    pub turn_hold_steps: u32,
 }
 
 impl Default for ActionConfig {
@@ -343,6 +352,7 @@ impl Default for ActionConfig {
             turn_rate_radps: 1.0,
             max_linear_mps: 0.30,
             max_angular_radps: 1.5,
+            turn_hold_steps: 1,
         }
     }
 }
@@ -353,7 +363,18 @@ impl ActionConfig {
         positive("forward_speed_mps", self.forward_speed_mps)?;
         positive("turn_rate_radps", self.turn_rate_radps)?;
         positive("max_linear_mps", self.max_linear_mps)?;
-        positive("max_angular_radps", self.max_angular_radps)
+        positive("max_angular_radps", self.max_angular_radps)?;
+        if !(1..=MAX_TURN_HOLD_STEPS).contains(&self.turn_hold_steps) {
+            return Err(ConfigError::new(
+                "turn_hold_steps",
+                format!(
+                    "must be from 1 to {MAX_TURN_HOLD_STEPS} (at 1 rad/s, {MAX_TURN_HOLD_STEPS} steps \
+                     turn more than a full circle), got {}",
+                    self.turn_hold_steps
+                ),
+            ));
+        }
+        Ok(())
     }
 }
 

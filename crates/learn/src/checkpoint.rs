@@ -7,7 +7,7 @@
 use burn::optim::ModuleOptimizer;
 use burn::prelude::Device;
 use burn::tensor::Bytes;
-use mdrl_core::{Action, Body, FRAME_LEN, Frame, FrameStack, NoveltyMemory, Rng};
+use mdrl_core::{Action, Body, DiscreteAction, FRAME_LEN, Frame, FrameStack, NoveltyMemory, Rng};
 use serde::{Deserialize, Serialize};
 
 use crate::container::Container;
@@ -35,6 +35,9 @@ struct TrainerState {
     /// Absent in checkpoints written before the reversal penalty existed.
     #[serde(default)]
     previous_action: Option<Action>,
+    /// Absent in checkpoints written before turns could be held.
+    #[serde(default)]
+    held_turn: Option<(DiscreteAction, u32)>,
 }
 
 /// Why a checkpoint could not be read back.
@@ -87,6 +90,7 @@ impl<B: Body> Trainer<B> {
             learning: self.learning,
             novelty: self.novelty.clone(),
             previous_action: self.previous_action,
+            held_turn: self.held_turn,
         };
         c.put(
             "state",
@@ -179,6 +183,7 @@ impl<B: Body> Trainer<B> {
         trainer.learning = state.learning;
         trainer.novelty = state.novelty;
         trainer.previous_action = state.previous_action;
+        trainer.held_turn = state.held_turn;
         Ok(trainer)
     }
 }

@@ -5,7 +5,7 @@
 
 use burn::prelude::Device;
 use mdrl_core::{
-    Action, Body, BodyError, BodyErrorKind, ConfigError, ContinuousAction, FRAME_LEN, Frame,
+    Action, Body, BodyError, BodyErrorKind, ConfigError, ContinuousAction, DiscreteAction, FRAME_LEN, Frame,
     FrameStack, NoveltyMemory, Pose, Rng, fusion, reversal_penalty, reward,
 };
 
@@ -128,6 +128,8 @@ pub struct Trainer<B: Body> {
     pub(crate) novelty: NoveltyMemory,
     /// The last step's action, for the reversal penalty.
     pub(crate) previous_action: Option<Action>,
+    /// A turn being held (`actions.turn_hold_steps`) and the steps it still has to run.
+    pub(crate) held_turn: Option<(DiscreteAction, u32)>,
     /// Exploration set by hand (a viewer's ε slider), in place of the schedule.
     exploration_override: Option<f32>,
     batch: Batch,
@@ -173,6 +175,7 @@ impl<B: Body> Trainer<B> {
             learning: true,
             novelty: NoveltyMemory::default(),
             previous_action: None,
+            held_turn: None,
             exploration_override: None,
             batch: Batch::default(),
             state: vec![0.0; n * FRAME_LEN],
@@ -281,7 +284,7 @@ impl<B: Body> Trainer<B> {
         let exploration = self.exploration();
         let (action, stored) = match (&self.agent, outputs) {
             (Agent::Dqn(_), PolicyOutputs::Q(q)) => {
-                let a = dqn::explore(q, exploration, &mut self.rng);
+                let a = self.discrete_action(q, exploration);
                 (Action::Discrete(a), [a.index() as f32, 0.0])
             }
             (Agent::Ddpg(_), PolicyOutputs::Actor(clean)) => {
@@ -367,5 +370,20 @@ impl<B: Body> Trainer<B> {
             actor_loss,
             record,
         })
+    }
+
+    /// The DQN's action: the held turn while one runs, else ε-greedy on `q` (Algorithm 1, line
+    /// 33), and a new turn starts a hold when `actions.turn_hold_steps` is above 1.
+    fn discrete_action(&mut self, q: [f32; 3], epsilon: f32) -> DiscreteAction {
+        if let Some((action, left)) = self.held_turn {
+            self.held_turn = (left > 1).then_some((action, left - 1));
+            return action;
+        }
+        let action = dqn::explore(q, epsilon, &mut self.rng);
+        let hold = self.config.actions.turn_hold_steps;
+        if action.is_turning() && hold > 1 {
+            self.held_turn = Some((action, hold - 1));
+        }
+        action
     }
 }

@@ -72,13 +72,63 @@ fn a_resumed_run_continues_exactly_like_an_uninterrupted_one() {
 }
 
 #[test]
-fn a_resumed_run_with_the_novelty_bonus_and_reversal_penalty_continues_exactly() {
-    // Their memories (the cells visited, the last action) are in the checkpoint: without them
-    // the resumed run's rewards, and so its replay, would differ.
+fn a_resumed_run_with_the_novelty_bonus_reversal_penalty_and_held_turns_continues_exactly() {
+    // Their memories (the cells visited, the last action, the turn being held) are in the
+    // checkpoint: without them the resumed run's rewards and actions, and so its replay, would
+    // differ.
     let mut config = small("explore-dqn-n8", "simple");
     config.reward.reversal_penalty = 2.0;
+    config.actions.turn_hold_steps = 3;
     config.dqn.epsilon_anneal_steps = 100;
+    // Random enough that the checkpoint at step 150 falls inside a held turn.
+    config.dqn.epsilon_end = 0.5;
     resumes_exactly(config);
+}
+
+/// The lengths of the maximal runs of one turn (Left, Left, Left is one run of 3) in a drive.
+fn turn_run_lengths(config: RunConfig) -> Vec<usize> {
+    let device = cpu_device();
+    let mut trainer = Trainer::new(config, body("simple", 4), &device).unwrap();
+    let mut actions = Vec::new();
+    while !trainer.is_finished() {
+        actions.push(trainer.step(0.0).unwrap().action);
+    }
+    let mut runs: Vec<usize> = Vec::new();
+    for (i, action) in actions.iter().enumerate() {
+        if !action.is_turning() {
+            continue;
+        }
+        if i > 0 && actions[i - 1] == *action {
+            *runs.last_mut().unwrap() += 1;
+        } else {
+            runs.push(1);
+        }
+    }
+    // The drive may end inside a hold.
+    if actions.last().is_some_and(|a| a.is_turning()) {
+        runs.pop();
+    }
+    runs
+}
+
+#[test]
+fn a_held_turn_runs_its_whole_hold_before_the_policy_chooses_again() {
+    let mut config = small("explore-dqn-n8", "simple");
+    config.steps = 300;
+    config.dqn.epsilon_start = 1.0;
+    config.dqn.epsilon_end = 1.0;
+    let single = turn_run_lengths(config.clone());
+    assert!(
+        single.contains(&1),
+        "with no hold, uniformly random actions include lone turns: {single:?}"
+    );
+    config.actions.turn_hold_steps = 3;
+    let held = turn_run_lengths(config);
+    assert!(held.len() > 10, "random actions turn often: {held:?}");
+    assert!(
+        held.iter().all(|n| n % 3 == 0),
+        "every run of one turn is made of whole holds of 3: {held:?}"
+    );
 }
 
 fn resumes_exactly(mut config: RunConfig) {
