@@ -10,7 +10,7 @@ use mdrl_core::{
 use crate::{SimBody, SimConfig, shipped};
 
 /// The digest of [`run`]; the same constant must hold on every target.
-pub const GOLDEN: u64 = 0x7bba_9ad1_a47a_d7d3;
+pub const GOLDEN: u64 = 0xfceb_5e37_c1ac_9e74;
 
 /// 500 steps in `simple` with noise on: random discrete actions, then continuous ones.
 /// Returns the digest and the collision count.

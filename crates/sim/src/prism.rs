@@ -176,6 +176,12 @@ fn slab_interval(o: Vec2, d: Vec2, half: Vec2) -> Option<(f32, f32)> {
 }
 
 /// Ray `o + t d` against the circle of `radius` around the origin.
+///
+/// The discriminant (o·d)² − |d|²(|o|² − r²) is computed as |d|² r² − (o × d)², the same
+/// number by Lagrange's identity. The first form subtracts two products of nearly equal size
+/// when the ray starts metres from a thin leg and grazes it, and in f32 lost the hit: in `lab`
+/// a ray passing 9 to 41 µm inside a 25 mm leg's edge 2.8 m away read the wall behind it. The
+/// second form subtracts only numbers of the leg's own scale.
 #[inline]
 fn circle_interval(o: Vec2, d: Vec2, radius: f32) -> Option<(f32, f32)> {
     let a = d.dot(d);
@@ -183,8 +189,8 @@ fn circle_interval(o: Vec2, d: Vec2, radius: f32) -> Option<(f32, f32)> {
         return None;
     }
     let half_b = o.dot(d);
-    let c = o.dot(o) - radius * radius;
-    let disc = half_b * half_b - a * c;
+    let cross = o.perp_dot(d);
+    let disc = a * radius * radius - cross * cross;
     if disc < 0.0 {
         return None;
     }
@@ -230,6 +236,35 @@ impl Prism {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_ray_grazing_a_thin_leg_metres_away_still_hits_it() {
+        // A 25 mm leg 2 to 4 m away, the ray's line passing 9 to 41 µm inside its edge (the
+        // `lab` case), from many directions: every such ray hits, near the leg's distance.
+        let radius = 0.0125;
+        let mut rays = 0;
+        for step in 0..200 {
+            let angle = step as f32 * 0.0314;
+            let distance = 2.0 + (step % 9) as f32 * 0.25;
+            let inside_um = 9.0 + (step % 33) as f32;
+            let d = Vec2::from_angle(angle) * (1.0 + (step % 5) as f32 * 0.1);
+            let unit = d.normalize();
+            let o = -unit * distance + unit.perp() * (radius - inside_um * 1e-6);
+            let (t_in, t_out) = circle_interval(o, d, radius).unwrap_or_else(|| {
+                panic!("{inside_um} µm inside at {distance} m, direction {angle}: missed")
+            });
+            let hit = t_in * d.length();
+            assert!(
+                (hit - distance).abs() < 0.005 && t_in <= t_out,
+                "{hit} m, not {distance}"
+            );
+            rays += 1;
+        }
+        assert_eq!(rays, 200);
+        // A ray passing 20 µm outside misses.
+        let d = Vec2::from_angle(1.1);
+        assert!(circle_interval(-d * 2.8 + d.perp() * (radius + 20e-6), d, radius).is_none());
+    }
 
     #[test]
     fn ray_enters_and_leaves_a_rotated_rect() {

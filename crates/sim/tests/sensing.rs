@@ -240,3 +240,30 @@ fn noise_is_seeded_and_switchable() {
         "axial noise of millimetres, got mean |dz| = {mean_abs}"
     );
 }
+
+#[test]
+fn a_ray_grazing_a_thin_leg_in_lab_reads_the_leg_not_the_wall_behind_it() {
+    // A regression pose: column 10 grazes a 25 mm table leg 2.8 m away, 9 to 41 µm inside its
+    // edge, and read the wall behind it (4.477 m) until the ray–circle test kept its precision.
+    let mut world = mdrl_sim::shipped::world("lab").unwrap().unwrap();
+    world.start = Pose::new(0.0571, 2.7012, 2.8999);
+    let mut body = SimBody::new(world, quiet(), 1).unwrap();
+    let depth = body.sense().unwrap().depth;
+    let column = |c: usize| {
+        (21..35)
+            .map(|v| depth[v * FRAME_WIDTH + c])
+            .collect::<Vec<f32>>()
+    };
+    for (v, reading) in (21..35).zip(column(10)) {
+        assert!(
+            (reading - 2.81).abs() < 0.02,
+            "row {v}, column 10 reads {reading} m, not the leg at about 2.81 m"
+        );
+    }
+    // The next column sees the same leg squarely.
+    assert!(
+        column(11)
+            .iter()
+            .all(|reading| (reading - 2.806).abs() < 0.005)
+    );
+}
