@@ -272,3 +272,54 @@ fn bad_training_input_gets_one_line_naming_it() {
     std::fs::write(&garbage, b"garbage").unwrap();
     assert!(refused(&["eval", "--weights", garbage.to_str().unwrap()]).contains("--weights"));
 }
+
+#[test]
+fn a_weights_file_with_any_byte_changed_is_refused_naming_it() {
+    // The shipped DQN with one byte changed at positions across the file (the magic, the
+    // header, the tensors, the checksum itself): `mdrl eval` and `mdrl robot` refuse it before
+    // anything drives, naming the flag and the file.
+    let tmp = TempDir::new("weights-damaged");
+    let shipped = std::fs::read(
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("web/models/dqn-n8-simple.mdrl"),
+    )
+    .unwrap();
+    let damaged = tmp.0.join("damaged.mdrl");
+    let damaged_arg = damaged.to_str().unwrap();
+    for at in [
+        3,
+        9,
+        40,
+        200,
+        shipped.len() / 3,
+        shipped.len() / 2,
+        shipped.len() - 5,
+        shipped.len() - 1,
+    ] {
+        let mut bytes = shipped.clone();
+        bytes[at] ^= 0x04;
+        std::fs::write(&damaged, &bytes).unwrap();
+        let line = refused(&["eval", "--weights", damaged_arg, "--steps", "10"]);
+        assert!(
+            line.contains("--weights") && line.contains(damaged_arg),
+            "byte {at}: {line}"
+        );
+        if at >= 8 {
+            assert!(line.contains("damaged"), "byte {at}: {line}");
+        }
+    }
+    let line = refused(&[
+        "robot",
+        "--weights",
+        damaged_arg,
+        "--kobuki",
+        "/nonexistent-kobuki",
+        "--ranges",
+        "/nonexistent-ranges",
+        "--depth",
+        "tcp:127.0.0.1:9",
+    ]);
+    assert!(
+        line.contains("--weights") && line.contains("damaged"),
+        "{line}"
+    );
+}

@@ -145,7 +145,29 @@ async fn bad_connect_requests_name_their_field_and_change_nothing() {
     let data = TempDir::new("robot-bad");
     let models = data.0.join("models");
     write_model(&models, "model-n8", "dqn-n8");
+    // One byte changed in the middle of a model: refused by its checksum before anything moves.
+    let mut damaged = std::fs::read(models.join("model-n8.mdrl")).unwrap();
+    let middle = damaged.len() / 2;
+    damaged[middle] ^= 0x20;
+    std::fs::write(models.join("damaged.mdrl"), damaged).unwrap();
     let app = app_with(&data.0, &models, None);
+    let (status, answer) = drive(
+        &app,
+        "/api/robot/connect",
+        Some(&connect_body(|b| b["weights"] = json!("damaged"))),
+        Some(LOCAL),
+        None,
+    )
+    .await;
+    assert_eq!(
+        (status, answer["field"].as_str()),
+        (StatusCode::BAD_REQUEST, Some("weights")),
+        "{answer}"
+    );
+    assert!(
+        answer["error"].as_str().unwrap().contains("damaged"),
+        "{answer}"
+    );
     let cases: Vec<(String, StatusCode, Option<&str>)> = vec![
         (
             connect_body(|b| {

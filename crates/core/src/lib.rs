@@ -27,9 +27,8 @@ pub use action::{Action, ContinuousAction, DiscreteAction};
 pub use baseline::{BaselineAgent, BaselinePolicy};
 pub use body::{Body, BodyError, BodyErrorKind, DriveOutcome};
 pub use config::{
-    ActionConfig, CameraConfig, ConfigError, FusionConfig, MAX_REPLAY_CAPACITY, MAX_TURN_HOLD_STEPS,
-    MemoryConfig,
-    RangeSensorConfig, RewardConfig, RobotConfig,
+    ActionConfig, CameraConfig, ConfigError, FusionConfig, MAX_REPLAY_CAPACITY,
+    MAX_TURN_HOLD_STEPS, MemoryConfig, RangeSensorConfig, RewardConfig, RobotConfig,
 };
 pub use digest::Digest;
 pub use frame::{ENCODING_MAX_DEPTH_M, FRAME_HEIGHT, FRAME_LEN, FRAME_WIDTH, Frame, encode_depth};

@@ -10,15 +10,19 @@ use burn::tensor::Bytes;
 use mdrl_core::{Action, Body, DiscreteAction, FRAME_LEN, Frame, FrameStack, NoveltyMemory, Rng};
 use serde::{Deserialize, Serialize};
 
-use crate::container::Container;
+use crate::container::{Container, FileKind};
 use crate::metrics::MetricAccumulator;
 use crate::replay::Replay;
 use crate::run_config::RunConfig;
 use crate::trainer::{Agent, TrainError, Trainer};
 use crate::weights::{load_module, record_bytes};
 
-/// The first bytes of a checkpoint file.
-pub const CHECKPOINT_MAGIC: &[u8; 8] = b"MDRLCKP1";
+/// Checkpoint files: their magic (checked, with a CRC-32 at the end) and the one before checksums.
+pub const CHECKPOINT: FileKind = FileKind {
+    name: "checkpoint",
+    magic: b"MDRLCKC2",
+    unchecked_magic: b"MDRLCKP1",
+};
 
 /// The small part of a checkpoint, as JSON.
 #[derive(Serialize, Deserialize)]
@@ -122,12 +126,12 @@ impl<B: Body> Trainer<B> {
                 c.put("critic_optimizer", optimizer_bytes(critic_optimizer));
             }
         }
-        c.to_bytes(CHECKPOINT_MAGIC)
+        c.to_bytes(&CHECKPOINT)
     }
 
     /// Continues a run from checkpoint `bytes` with `body`, a fresh body of the same world.
     pub fn resume(bytes: &[u8], body: B, device: &Device) -> Result<Self, CheckpointError> {
-        let c = Container::from_bytes(bytes, CHECKPOINT_MAGIC).map_err(format_error)?;
+        let c = Container::from_bytes(bytes, &CHECKPOINT).map_err(format_error)?;
         let state: TrainerState =
             serde_json::from_slice(c.get("state").map_err(format_error)?).map_err(format_error)?;
         let mut trainer =

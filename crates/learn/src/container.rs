@@ -1,9 +1,27 @@
 //! A small container of named byte sections, the layout of weights and checkpoint files:
 //! an 8-byte magic, a section count, then per section its name and its bytes, all lengths
-//! little-endian. Written by hand rather than as JSON so that megabytes of tensors and frames
+//! little-endian, and last the CRC-32 of everything before it (little-endian; Python's
+//! `zlib.crc32`). Written by hand rather than as JSON so that megabytes of tensors and frames
 //! are stored as they are.
+//!
+//! Files written before the checksum existed start with another magic ([`FileKind`]) and are
+//! still read, unchecked, so that no run saved earlier is lost. The two magics of a kind differ
+//! in two bytes, so no single damaged byte turns a checked file into an unchecked one.
 
 use std::collections::BTreeMap;
+
+use crate::crc32::crc32;
+
+/// One kind of container file.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct FileKind {
+    /// What the file is, for errors ("weights", "checkpoint").
+    pub name: &'static str,
+    /// The magic files of this kind start with now; they end with a CRC-32.
+    pub magic: &'static [u8; 8],
+    /// The magic of the same kind written before checksums existed: read without a check.
+    pub unchecked_magic: &'static [u8; 8],
+}
 
 /// Named sections, in name order.
 #[derive(Debug, Clone, Default, PartialEq)]
@@ -47,9 +65,9 @@ impl Container {
         self.sections.contains_key(name)
     }
 
-    /// The container as bytes, starting with `magic`.
-    pub fn to_bytes(&self, magic: &[u8; 8]) -> Vec<u8> {
-        let mut out = magic.to_vec();
+    /// The container as bytes: `kind`'s magic, the sections, the CRC-32.
+    pub fn to_bytes(&self, kind: &FileKind) -> Vec<u8> {
+        let mut out = kind.magic.to_vec();
         out.extend_from_slice(&(self.sections.len() as u32).to_le_bytes());
         for (name, bytes) in &self.sections {
             out.extend_from_slice(&(name.len() as u16).to_le_bytes());
@@ -57,18 +75,43 @@ impl Container {
             out.extend_from_slice(&(bytes.len() as u64).to_le_bytes());
             out.extend_from_slice(bytes);
         }
+        let checksum = crc32(&out);
+        out.extend_from_slice(&checksum.to_le_bytes());
         out
     }
 
-    /// Reads a container that must start with `magic`.
-    pub fn from_bytes(bytes: &[u8], magic: &[u8; 8]) -> Result<Self, ContainerError> {
-        let mut reader = Reader { bytes, at: 0 };
-        if reader.take(8)? != magic {
+    /// Reads a container of `kind`, checking its CRC-32 before anything else is read (a file
+    /// with the kind's unchecked magic, from before checksums, is read as it is).
+    pub fn from_bytes(bytes: &[u8], kind: &FileKind) -> Result<Self, ContainerError> {
+        let magic = bytes.get(..8).ok_or_else(|| {
+            ContainerError(format!("not a {} file: {} bytes", kind.name, bytes.len()))
+        })?;
+        let body = if magic == kind.magic {
+            let split = bytes
+                .len()
+                .checked_sub(4)
+                .filter(|&at| at >= 8)
+                .ok_or_else(|| ContainerError(format!("{} file is truncated", kind.name)))?;
+            let (body, stored) = bytes.split_at(split);
+            let stored = u32::from_le_bytes(stored.try_into().expect("4 bytes"));
+            let computed = crc32(body);
+            if stored != computed {
+                return Err(ContainerError(format!(
+                    "{} file is damaged: its CRC-32 is {stored:#010x}, its contents give \
+                     {computed:#010x} (a changed, cut or lengthened file)",
+                    kind.name
+                )));
+            }
+            body
+        } else if magic == kind.unchecked_magic {
+            bytes
+        } else {
             return Err(ContainerError(format!(
                 "not a {} file (wrong magic)",
-                String::from_utf8_lossy(magic)
+                kind.name
             )));
-        }
+        };
+        let mut reader = Reader { bytes: body, at: 8 };
         let count = u32::from_le_bytes(reader.take(4)?.try_into().expect("4 bytes"));
         let mut sections = BTreeMap::new();
         for _ in 0..count {
@@ -81,12 +124,22 @@ impl Container {
                 usize::try_from(len).map_err(|_| ContainerError("section too large".into()))?;
             sections.insert(name, reader.take(len)?.to_vec());
         }
-        if reader.at != bytes.len() {
+        if reader.at != body.len() {
             return Err(ContainerError(
                 "trailing bytes after the last section".into(),
             ));
         }
         Ok(Self { sections })
+    }
+
+    /// The container in the layout from before checksums (`kind.unchecked_magic`, no CRC-32),
+    /// for tests that files written then still load.
+    #[doc(hidden)]
+    pub fn to_unchecked_bytes(&self, kind: &FileKind) -> Vec<u8> {
+        let mut out = self.to_bytes(kind);
+        out.truncate(out.len() - 4);
+        out[..8].copy_from_slice(kind.unchecked_magic);
+        out
     }
 }
 
@@ -112,28 +165,75 @@ impl<'a> Reader<'a> {
 mod tests {
     use super::*;
 
-    #[test]
-    fn round_trips_and_rejects_damage() {
+    const KIND: FileKind = FileKind {
+        name: "test",
+        magic: b"TESTFIC2",
+        unchecked_magic: b"TESTFIL1",
+    };
+
+    fn sample() -> Container {
         let mut c = Container::new();
         c.put("a", vec![1, 2, 3]);
         c.put("header", b"{}".to_vec());
-        let bytes = c.to_bytes(b"TESTFIL1");
-        assert_eq!(Container::from_bytes(&bytes, b"TESTFIL1").unwrap(), c);
+        c
+    }
+
+    #[test]
+    fn round_trips_and_rejects_damage() {
+        let c = sample();
+        let bytes = c.to_bytes(&KIND);
+        assert_eq!(Container::from_bytes(&bytes, &KIND).unwrap(), c);
+        let other = FileKind {
+            magic: b"OTHERFI2",
+            unchecked_magic: b"OTHERFI1",
+            ..KIND
+        };
+        assert!(Container::from_bytes(&bytes, &other).is_err(), "wrong kind");
         assert!(
-            Container::from_bytes(&bytes, b"OTHERFIL").is_err(),
-            "wrong kind"
-        );
-        assert!(
-            Container::from_bytes(&bytes[..bytes.len() - 1], b"TESTFIL1").is_err(),
+            Container::from_bytes(&bytes[..bytes.len() - 1], &KIND).is_err(),
             "truncated"
         );
         let mut longer = bytes.clone();
         longer.push(0);
         assert!(
-            Container::from_bytes(&longer, b"TESTFIL1").is_err(),
+            Container::from_bytes(&longer, &KIND).is_err(),
             "trailing bytes"
         );
+        assert!(Container::from_bytes(&bytes[..5], &KIND).is_err(), "a stub");
         assert_eq!(c.get("a").unwrap(), &[1, 2, 3]);
         assert!(c.get("b").is_err());
+    }
+
+    #[test]
+    fn every_changed_byte_is_refused() {
+        let bytes = sample().to_bytes(&KIND);
+        for at in 0..bytes.len() {
+            for flip in [0x01u8, 0x80, 0xFF] {
+                let mut damaged = bytes.clone();
+                damaged[at] ^= flip;
+                assert!(
+                    Container::from_bytes(&damaged, &KIND).is_err(),
+                    "byte {at} ^ {flip:#04x} was read"
+                );
+            }
+        }
+        let error = {
+            let mut damaged = bytes.clone();
+            damaged[20] ^= 1;
+            Container::from_bytes(&damaged, &KIND).unwrap_err().0
+        };
+        assert!(
+            error.contains("damaged") && error.contains("CRC-32"),
+            "{error}"
+        );
+    }
+
+    #[test]
+    fn files_from_before_checksums_still_read() {
+        let c = sample();
+        let old = c.to_unchecked_bytes(&KIND);
+        assert_eq!(&old[..8], KIND.unchecked_magic);
+        assert_eq!(old.len(), c.to_bytes(&KIND).len() - 4);
+        assert_eq!(Container::from_bytes(&old, &KIND).unwrap(), c);
     }
 }

@@ -8,6 +8,7 @@
 
 pub mod checkpoint;
 pub mod container;
+pub mod crc32;
 pub mod ddpg;
 pub mod dqn;
 pub mod fast_conv;

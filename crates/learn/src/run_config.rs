@@ -408,7 +408,10 @@ mod tests {
             assert_eq!(paper.reward, RewardConfig::default(), "{name}");
             assert_eq!(paper.fusion, FusionConfig::default(), "{name}");
             assert_eq!(paper.dqn, DqnConfig::default(), "{name}");
-            assert_eq!(paper.actions.turn_hold_steps, 1, "{name}: every step chosen");
+            assert_eq!(
+                paper.actions.turn_hold_steps, 1,
+                "{name}: every step chosen"
+            );
             assert_eq!(paper.train_every, 1, "{name}");
         }
         for n in [1, 5, 8] {

@@ -5,8 +5,8 @@
 
 use burn::prelude::Device;
 use mdrl_core::{
-    Action, Body, BodyError, BodyErrorKind, ConfigError, ContinuousAction, DiscreteAction, FRAME_LEN, Frame,
-    FrameStack, NoveltyMemory, Pose, Rng, fusion, reversal_penalty, reward,
+    Action, Body, BodyError, BodyErrorKind, ConfigError, ContinuousAction, DiscreteAction,
+    FRAME_LEN, Frame, FrameStack, NoveltyMemory, Pose, Rng, fusion, reversal_penalty, reward,
 };
 
 use crate::ddpg::{self, DdpgAgent};

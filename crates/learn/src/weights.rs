@@ -12,7 +12,7 @@ use mdrl_core::{
 };
 use serde::{Deserialize, Serialize};
 
-use crate::container::{Container, ContainerError};
+use crate::container::{Container, ContainerError, FileKind};
 use crate::ddpg::{DdpgConfig, actor_action};
 use crate::dqn::{DqnConfig, greedy, q_values};
 use crate::networks::{
@@ -21,8 +21,13 @@ use crate::networks::{
 use crate::run_config::{Algorithm, RunConfig};
 use crate::trainer::{Agent, PolicyOutputs};
 
-/// The first bytes of a weights file.
-pub const WEIGHTS_MAGIC: &[u8; 8] = b"MDRLWTS1";
+/// Weights files: their magic (checked, with a CRC-32 at the end) and the one before checksums.
+pub const WEIGHTS: FileKind = FileKind {
+    name: "weights",
+    magic: b"MDRLWTC2",
+    unchecked_magic: b"MDRLWTS1",
+};
+
 /// The header's format version.
 pub const WEIGHTS_FORMAT: u32 = 1;
 
@@ -218,13 +223,13 @@ impl Policy {
     /// Reads only the header of a weights file (what a model list shows), without building
     /// the networks.
     pub fn read_header(bytes: &[u8]) -> Result<WeightsHeader, WeightsError> {
-        let container = Container::from_bytes(bytes, WEIGHTS_MAGIC)?;
+        let container = Container::from_bytes(bytes, &WEIGHTS)?;
         checked_header(&container)
     }
 
     /// Reads a weights file's bytes onto `device`.
     pub fn from_bytes(bytes: &[u8], device: &Device) -> Result<Self, WeightsError> {
-        let container = Container::from_bytes(bytes, WEIGHTS_MAGIC)?;
+        let container = Container::from_bytes(bytes, &WEIGHTS)?;
         let header = checked_header(&container)?;
         let n = header.stack_frames;
         let net = match header.algorithm {
@@ -267,7 +272,7 @@ impl Policy {
                 container.put("critic", record_bytes(critic));
             }
         }
-        container.to_bytes(WEIGHTS_MAGIC)
+        container.to_bytes(&WEIGHTS)
     }
 
     /// The policy network as safetensors, readable from PyTorch (`safetensors.torch.load`).

@@ -2,7 +2,9 @@
 //! safetensors, and a trained policy loaded into a fresh agent acts the same.
 
 use mdrl_core::{FRAME_LEN, FusionConfig, Rng};
+use mdrl_learn::container::Container;
 use mdrl_learn::trainer::Agent;
+use mdrl_learn::weights::WEIGHTS;
 use mdrl_learn::{
     Algorithm, DdpgAgent, DdpgConfig, DqnAgent, DqnConfig, Policy, PolicyOutputs, RunConfig,
     TrainingSettings, WeightsHeader, cpu_device,
@@ -151,18 +153,24 @@ fn damaged_or_stale_weights_are_refused_with_a_reason() {
     let device = cpu_device();
     let agent = fresh_dqn(2);
     let bytes = Policy::from_agent(&agent, header(Algorithm::Dqn, 2), &device).to_bytes();
-    assert!(
-        Policy::from_bytes(&bytes[..bytes.len() / 2], &device)
-            .unwrap_err()
-            .0
-            .contains("truncated")
-    );
+    let cut = Policy::from_bytes(&bytes[..bytes.len() / 2], &device)
+        .unwrap_err()
+        .0;
+    assert!(cut.contains("damaged") && cut.contains("CRC-32"), "{cut}");
     assert!(Policy::from_bytes(b"not weights at all", &device).is_err());
-    // A header that claims another network shape than the tensors have: a stale file.
-    let text =
-        String::from_utf8_lossy(&bytes).replace("\"stack_frames\": 2", "\"stack_frames\": 3");
-    let stale = Policy::from_bytes(text.as_bytes(), &device);
+    // A header that claims another network shape than the tensors have, in a file whose
+    // checksum is right: a stale file.
+    let mut container = Container::from_bytes(&bytes, &WEIGHTS).unwrap();
+    let header = String::from_utf8(container.get("header").unwrap().to_vec()).unwrap();
+    let changed = header.replace("\"stack_frames\": 2", "\"stack_frames\": 3");
+    assert_ne!(changed, header);
+    container.put("header", changed.into_bytes());
+    let stale = Policy::from_bytes(&container.to_bytes(&WEIGHTS), &device);
     assert!(stale.is_err(), "n = 3 does not fit tensors made for n = 2");
+    // A file from before checksums still loads.
+    let plain = Container::from_bytes(&bytes, &WEIGHTS).unwrap();
+    let old = Policy::from_bytes(&plain.to_unchecked_bytes(&WEIGHTS), &device).unwrap();
+    assert_eq!(old.to_bytes(), bytes);
 }
 
 #[test]
