@@ -36,6 +36,15 @@ impl DiscreteAction {
         matches!(self, Self::Left | Self::Right)
     }
 
+    /// The turn the other way (Left for Right and Right for Left); Forward has none.
+    pub fn opposite_turn(self) -> Option<Self> {
+        match self {
+            Self::Left => Some(Self::Right),
+            Self::Right => Some(Self::Left),
+            Self::Forward => None,
+        }
+    }
+
     /// The velocity command: Forward drives at `forward_speed_mps`, Left and Right turn in
     /// place at ±`turn_rate_radps`.
     pub fn to_twist(self, config: &ActionConfig) -> Twist {

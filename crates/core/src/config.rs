@@ -322,7 +322,7 @@ impl RewardConfig {
     }
 }
 
-/// The longest [`ActionConfig::turn_hold_steps`].
+/// The longest [`ActionConfig::turn_hold_steps`] and [`ActionConfig::turn_commit_steps`].
 pub const MAX_TURN_HOLD_STEPS: u32 = 32;
 
 /// How actions become velocity commands (SPEC section 1).
@@ -343,6 +343,14 @@ pub struct ActionConfig {
     /// Right in a narrow gap stays there for ever (docs/RESULTS.md), while the hand-written
     /// wanderer, which commits to 2 to 9 steps of one turn, gets out.
     pub turn_hold_steps: u32,
+    /// For this many control steps after a discrete turn (that step included), the opposite
+    /// turn is not chosen: the policy picks the better of the same turn and Forward (and ε's
+    /// random choice is drawn from those two). 1: every action is open every step, the paper's
+    /// loop. Our extension: unlike a hold, it leaves Forward open at every step. The
+    /// development sweep `dev-hold` found a held turn carried a policy past the headings where
+    /// Forward was best, to where turning back looked best, and so on for ever
+    /// (docs/DECISIONS.md).
+    pub turn_commit_steps: u32,
 }
 
 impl Default for ActionConfig {
@@ -353,6 +361,7 @@ impl Default for ActionConfig {
             max_linear_mps: 0.30,
             max_angular_radps: 1.5,
             turn_hold_steps: 1,
+            turn_commit_steps: 1,
         }
     }
 }
@@ -364,15 +373,19 @@ impl ActionConfig {
         positive("turn_rate_radps", self.turn_rate_radps)?;
         positive("max_linear_mps", self.max_linear_mps)?;
         positive("max_angular_radps", self.max_angular_radps)?;
-        if !(1..=MAX_TURN_HOLD_STEPS).contains(&self.turn_hold_steps) {
-            return Err(ConfigError::new(
-                "turn_hold_steps",
-                format!(
-                    "must be from 1 to {MAX_TURN_HOLD_STEPS} (at 1 rad/s, {MAX_TURN_HOLD_STEPS} steps \
-                     turn more than a full circle), got {}",
-                    self.turn_hold_steps
-                ),
-            ));
+        for (field, value) in [
+            ("turn_hold_steps", self.turn_hold_steps),
+            ("turn_commit_steps", self.turn_commit_steps),
+        ] {
+            if !(1..=MAX_TURN_HOLD_STEPS).contains(&value) {
+                return Err(ConfigError::new(
+                    field,
+                    format!(
+                        "must be from 1 to {MAX_TURN_HOLD_STEPS} (at 1 rad/s, \
+                         {MAX_TURN_HOLD_STEPS} steps turn more than a full circle), got {value}"
+                    ),
+                ));
+            }
         }
         Ok(())
     }

@@ -42,6 +42,9 @@ struct TrainerState {
     /// Absent in checkpoints written before turns could be held.
     #[serde(default)]
     held_turn: Option<(DiscreteAction, u32)>,
+    /// Absent in checkpoints written before turns could commit.
+    #[serde(default)]
+    committed_turn: Option<(DiscreteAction, u32)>,
 }
 
 /// Why a checkpoint could not be read back.
@@ -95,6 +98,7 @@ impl<B: Body> Trainer<B> {
             novelty: self.novelty.clone(),
             previous_action: self.previous_action,
             held_turn: self.held_turn,
+            committed_turn: self.committed_turn,
         };
         c.put(
             "state",
@@ -188,6 +192,7 @@ impl<B: Body> Trainer<B> {
         trainer.novelty = state.novelty;
         trainer.previous_action = state.previous_action;
         trainer.held_turn = state.held_turn;
+        trainer.committed_turn = state.committed_turn;
         Ok(trainer)
     }
 }

@@ -269,6 +269,34 @@ pub fn explore(q: [f32; 3], epsilon: f32, rng: &mut Rng) -> DiscreteAction {
     }
 }
 
+/// [`explore`] with `closed` taken out of the choice: the greedy action is the best of the
+/// others, and ε's random action is drawn from the others (`actions.turn_commit_steps`).
+pub fn explore_without(
+    q: [f32; 3],
+    closed: Option<DiscreteAction>,
+    epsilon: f32,
+    rng: &mut Rng,
+) -> DiscreteAction {
+    let Some(closed) = closed else {
+        return explore(q, epsilon, rng);
+    };
+    let open: Vec<DiscreteAction> = DiscreteAction::ALL
+        .into_iter()
+        .filter(|&a| a != closed)
+        .collect();
+    if rng.next_f32() < epsilon {
+        open[rng.below(open.len() as u32) as usize]
+    } else {
+        let mut best = open[0];
+        for &a in &open[1..] {
+            if q[a.index()] > q[best.index()] {
+                best = a;
+            }
+        }
+        best
+    }
+}
+
 /// Q values of one state through `net` on `device`.
 pub fn q_values(net: &DqnNet, state: &[f32], stack_frames: usize, device: &Device) -> [f32; 3] {
     let q: Vec<f32> = net

@@ -130,6 +130,9 @@ pub struct Trainer<B: Body> {
     pub(crate) previous_action: Option<Action>,
     /// A turn being held (`actions.turn_hold_steps`) and the steps it still has to run.
     pub(crate) held_turn: Option<(DiscreteAction, u32)>,
+    /// The last turn and the steps for which its opposite stays closed
+    /// (`actions.turn_commit_steps`).
+    pub(crate) committed_turn: Option<(DiscreteAction, u32)>,
     /// Exploration set by hand (a viewer's ε slider), in place of the schedule.
     exploration_override: Option<f32>,
     batch: Batch,
@@ -176,6 +179,7 @@ impl<B: Body> Trainer<B> {
             novelty: NoveltyMemory::default(),
             previous_action: None,
             held_turn: None,
+            committed_turn: None,
             exploration_override: None,
             batch: Batch::default(),
             state: vec![0.0; n * FRAME_LEN],
@@ -373,17 +377,30 @@ impl<B: Body> Trainer<B> {
     }
 
     /// The DQN's action: the held turn while one runs, else ε-greedy on `q` (Algorithm 1, line
-    /// 33), and a new turn starts a hold when `actions.turn_hold_steps` is above 1.
+    /// 33) with the opposite of a committed turn closed; a new turn starts a hold or a
+    /// commitment when `actions.turn_hold_steps` or `turn_commit_steps` is above 1.
     fn discrete_action(&mut self, q: [f32; 3], epsilon: f32) -> DiscreteAction {
         if let Some((action, left)) = self.held_turn {
             self.held_turn = (left > 1).then_some((action, left - 1));
             return action;
         }
-        let action = dqn::explore(q, epsilon, &mut self.rng);
-        let hold = self.config.actions.turn_hold_steps;
+        let closed = self
+            .committed_turn
+            .and_then(|(turn, _)| turn.opposite_turn());
+        let action = dqn::explore_without(q, closed, epsilon, &mut self.rng);
+        let (hold, commit) = (
+            self.config.actions.turn_hold_steps,
+            self.config.actions.turn_commit_steps,
+        );
         if action.is_turning() && hold > 1 {
             self.held_turn = Some((action, hold - 1));
         }
+        self.committed_turn = if action.is_turning() && commit > 1 {
+            Some((action, commit - 1))
+        } else {
+            self.committed_turn
+                .and_then(|(turn, left)| (left > 1).then_some((turn, left - 1)))
+        };
         action
     }
 }

@@ -85,6 +85,77 @@ fn a_resumed_run_with_the_novelty_bonus_reversal_penalty_and_held_turns_continue
     resumes_exactly(config);
 }
 
+#[test]
+fn a_resumed_run_with_committed_turns_continues_exactly() {
+    // The last turn and its window are in the checkpoint: without them the resumed run could
+    // reverse a turn the uninterrupted one may not.
+    let mut config = small("explore-dqn-n8", "simple");
+    config.actions.turn_commit_steps = 6;
+    config.dqn.epsilon_anneal_steps = 100;
+    config.dqn.epsilon_end = 0.5;
+    resumes_exactly(config);
+}
+
+/// The actions of a 300-step drive in `simple` under `config`.
+fn drive_actions(config: RunConfig) -> Vec<mdrl_core::Action> {
+    let device = cpu_device();
+    let mut trainer = Trainer::new(config, body("simple", 4), &device).unwrap();
+    let mut actions = Vec::new();
+    while !trainer.is_finished() {
+        actions.push(trainer.step(0.0).unwrap().action);
+    }
+    actions
+}
+
+/// The smallest number of steps from a turn to the next opposite turn.
+fn shortest_reversal(actions: &[mdrl_core::Action]) -> Option<usize> {
+    use mdrl_core::{Action, DiscreteAction};
+    let mut last_turn: Option<(DiscreteAction, usize)> = None;
+    let mut shortest = None;
+    for (i, action) in actions.iter().enumerate() {
+        let Action::Discrete(a) = *action else {
+            continue;
+        };
+        if !a.is_turning() {
+            continue;
+        }
+        if let Some((turn, at)) = last_turn
+            && turn != a
+        {
+            shortest = Some(shortest.map_or(i - at, |s: usize| s.min(i - at)));
+        }
+        last_turn = Some((a, i));
+    }
+    shortest
+}
+
+#[test]
+fn a_committed_turn_keeps_the_opposite_turn_closed_but_forward_open() {
+    let mut config = small("explore-dqn-n8", "simple");
+    config.steps = 300;
+    config.dqn.epsilon_start = 1.0;
+    config.dqn.epsilon_end = 1.0;
+    let free = drive_actions(config.clone());
+    assert_eq!(
+        shortest_reversal(&free),
+        Some(1),
+        "uniformly random actions reverse at once somewhere"
+    );
+    config.actions.turn_commit_steps = 4;
+    let committed = drive_actions(config);
+    let reversal = shortest_reversal(&committed).expect("random actions still reverse");
+    assert_eq!(
+        reversal, 4,
+        "the opposite turn opens 4 steps after a turn, not before"
+    );
+    // Forward stays open: a turn is followed at once by Forward somewhere.
+    assert!(
+        committed
+            .windows(2)
+            .any(|w| w[0].is_turning() && !w[1].is_turning())
+    );
+}
+
 /// The lengths of the maximal runs of one turn (Left, Left, Left is one run of 3) in a drive.
 fn turn_run_lengths(config: RunConfig) -> Vec<usize> {
     let device = cpu_device();
