@@ -351,6 +351,16 @@ pub struct ActionConfig {
     /// Forward was best, to where turning back looked best, and so on for ever
     /// (docs/DECISIONS.md).
     pub turn_commit_steps: u32,
+    /// Forward is closed while the newest fused frame shows a contact: a band that a pressed
+    /// bumper wrote as 0 ([`crate::fusion::shows_contact`]). A pressed bumper means something
+    /// touches the front half of the body, where Forward is blocked whatever it does (the
+    /// simulator's bumpers, like the Kobuki's, are exactly that), so the policy is left to
+    /// choose its turn. The learning target leaves Forward out of the next state's choice too.
+    /// Needs `fusion.bumpers` and `fusion.no_reading_as_far` (without them a zero band can also
+    /// be the camera's blind spot). Off in the paper's presets. Our extension: with the turns
+    /// committed, the development world's policies drove into a contact and pushed against it
+    /// for thousands of steps (docs/DECISIONS.md).
+    pub bumper_shield: bool,
 }
 
 impl Default for ActionConfig {
@@ -362,6 +372,7 @@ impl Default for ActionConfig {
             max_angular_radps: 1.5,
             turn_hold_steps: 1,
             turn_commit_steps: 1,
+            bumper_shield: false,
         }
     }
 }

@@ -56,6 +56,24 @@ pub fn fuse_into(sensors: &RawSensors, config: &FusionConfig, frame: &mut Frame)
     }
 }
 
+/// Whether `frame` shows a contact: a band (left, centre, right) whose every pixel is 0, which
+/// is what a pressed bumper writes with [`FusionConfig::bumpers`]. With
+/// [`FusionConfig::no_reading_as_far`] the camera never writes 0, and an IR reading writes 0
+/// only at contact too, so the answer is the bumpers'. `pixels` is the frame's 4,800 values in
+/// any encoding where 0 stays 0 (bytes, or bytes / 255 as a state holds them).
+pub fn shows_contact<T: Copy + PartialEq + Default>(pixels: &[T], config: &FusionConfig) -> bool {
+    let zero = T::default();
+    let mut band_start = 0;
+    config.band_columns.iter().any(|&width| {
+        let band = band_start..band_start + width;
+        band_start += width;
+        width > 0
+            && pixels
+                .chunks_exact(FRAME_WIDTH)
+                .all(|row| row[band.clone()].iter().all(|&p| p == zero))
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -156,6 +174,49 @@ mod tests {
         // The left IR reads near and the right bumper is pressed: their bands are theirs.
         assert!((0..27).all(|c| far.get(20, c) == encode_depth(0.3)));
         assert!((53..80).all(|c| far.get(20, c) == 0));
+    }
+
+    #[test]
+    fn a_contact_shows_exactly_when_a_bumper_is_pressed() {
+        let config = FusionConfig {
+            no_reading_as_far: true,
+            bumpers: true,
+            ..FusionConfig::default()
+        };
+        // Nothing in the camera's range at all, and the IR sensors read near but not 0.
+        let blind = |bumpers| RawSensors {
+            depth: vec![0.0; FRAME_LEN],
+            ranges: [0.05, 0.2, 0.4],
+            bumpers,
+        };
+        assert!(!shows_contact(
+            fuse(&blind([false; 3]), &config).as_bytes(),
+            &config
+        ));
+        for band in 0..3 {
+            let mut bumpers = [false; 3];
+            bumpers[band] = true;
+            let frame = fuse(&blind(bumpers), &config);
+            assert!(shows_contact(frame.as_bytes(), &config), "bumper {band}");
+            // The same in a state's encoding, bytes / 255.
+            let values: Vec<f32> = frame
+                .as_bytes()
+                .iter()
+                .map(|&b| f32::from(b) / 255.0)
+                .collect();
+            assert!(shows_contact(&values, &config), "bumper {band}, as a state");
+        }
+        // One pixel of the band that is not 0 is no contact.
+        let mut sensors = blind([true, false, false]);
+        sensors.bumpers = [false; 3];
+        sensors.ranges = [1.0; 3];
+        sensors.depth = vec![2.0; FRAME_LEN];
+        let mut bytes = fuse(&sensors, &config).as_bytes().to_vec();
+        for row in bytes.chunks_exact_mut(FRAME_WIDTH) {
+            row[..27].fill(0);
+        }
+        bytes[59 * FRAME_WIDTH + 26] = 1;
+        assert!(!shows_contact(&bytes, &config));
     }
 
     #[test]

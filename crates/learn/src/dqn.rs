@@ -181,12 +181,18 @@ impl DqnAgent {
         );
 
         // y = r + γ max_a Q′(s′, a): no terminal states, learning never resets (section 3.2).
-        // Double DQN: y = r + γ Q′(s′, argmax_a Q(s′, a)).
+        // Double DQN: y = r + γ Q′(s′, argmax_a Q(s′, a)). Where the bumper shield closes
+        // Forward in s′, the max leaves it out.
+        let closed = forward_closed_offsets(&batch.next_forward_closed, &self.device);
+        let open_only = |q: Tensor<2>| match &closed {
+            Some(offsets) => q + offsets.clone(),
+            None => q,
+        };
         let next_q = if self.config.double {
-            let best = self.online.valid().forward(next_states.clone()).argmax(1); // [batch, 1]
+            let best = open_only(self.online.valid().forward(next_states.clone())).argmax(1); // [batch, 1]
             self.target.forward(next_states).gather(1, best)
         } else {
-            self.target.forward(next_states).max_dim(1) // [batch, 1]
+            open_only(self.target.forward(next_states)).max_dim(1) // [batch, 1]
         };
         let targets = (rewards + next_q.mul_scalar(self.config.gamma)).autodiff();
         let q_taken = self.online.forward(states).gather(1, actions); // [batch, 1]
@@ -269,21 +275,40 @@ pub fn explore(q: [f32; 3], epsilon: f32, rng: &mut Rng) -> DiscreteAction {
     }
 }
 
-/// [`explore`] with `closed` taken out of the choice: the greedy action is the best of the
-/// others, and ε's random action is drawn from the others (`actions.turn_commit_steps`).
+/// A `[batch, 3]` tensor that takes Forward out of a max where `closed` says so (a large
+/// negative offset there, 0 elsewhere), or `None` when nothing is closed.
+fn forward_closed_offsets(closed: &[bool], device: &Device) -> Option<Tensor<2>> {
+    if !closed.contains(&true) {
+        return None;
+    }
+    let forward = DiscreteAction::Forward.index();
+    let offsets: Vec<f32> = closed
+        .iter()
+        .flat_map(|&c| (0..3).map(move |a| if c && a == forward { -1.0e9 } else { 0.0 }))
+        .collect();
+    Some(Tensor::<2>::from_data(
+        TensorData::new(offsets, [closed.len(), 3]),
+        device,
+    ))
+}
+
+/// [`explore`] with the actions `closed` marks (in Q order) taken out of the choice: the
+/// greedy action is the best of the open ones, and ε's random action is drawn from them
+/// (`actions.turn_commit_steps`, `actions.bumper_shield`). At least one must be open.
 pub fn explore_without(
     q: [f32; 3],
-    closed: Option<DiscreteAction>,
+    closed: [bool; 3],
     epsilon: f32,
     rng: &mut Rng,
 ) -> DiscreteAction {
-    let Some(closed) = closed else {
+    if closed == [false; 3] {
         return explore(q, epsilon, rng);
-    };
+    }
     let open: Vec<DiscreteAction> = DiscreteAction::ALL
         .into_iter()
-        .filter(|&a| a != closed)
+        .filter(|a| !closed[a.index()])
         .collect();
+    assert!(!open.is_empty(), "at least one action stays open");
     if rng.next_f32() < epsilon {
         open[rng.below(open.len() as u32) as usize]
     } else {
@@ -305,4 +330,59 @@ pub fn q_values(net: &DqnNet, state: &[f32], stack_frames: usize, device: &Devic
         .try_into_vec::<f32>()
         .expect("f32 output");
     [q[0], q[1], q[2]]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn closed_actions_are_never_chosen_greedily_or_at_random() {
+        let q = [3.0, 1.0, 5.0]; // Forward best, then Left
+        let mut rng = Rng::new(7);
+        assert_eq!(
+            explore_without(q, [false; 3], 0.0, &mut rng),
+            DiscreteAction::Forward
+        );
+        assert_eq!(
+            explore_without(q, [false, false, true], 0.0, &mut rng),
+            DiscreteAction::Left
+        );
+        assert_eq!(
+            explore_without(q, [true, false, true], 0.0, &mut rng),
+            DiscreteAction::Right
+        );
+        let mut seen = [0; 3];
+        for _ in 0..300 {
+            seen[explore_without(q, [true, false, false], 1.0, &mut rng).index()] += 1;
+        }
+        assert_eq!(seen[0], 0, "Left is closed");
+        assert!(
+            seen[1] > 100 && seen[2] > 100,
+            "the open two are drawn alike: {seen:?}"
+        );
+    }
+
+    #[test]
+    fn the_target_max_leaves_forward_out_only_where_it_is_closed() {
+        let device = crate::cpu_device();
+        assert!(forward_closed_offsets(&[false, false], &device).is_none());
+        let offsets = forward_closed_offsets(&[false, true], &device).unwrap();
+        let q = Tensor::<2>::from_data(
+            TensorData::new(vec![1.0f32, 2.0, 9.0, 1.0, 2.0, 9.0], [2, 3]),
+            &device,
+        );
+        let best: Vec<f32> = (q.clone() + offsets.clone())
+            .max_dim(1)
+            .into_data()
+            .try_into_vec()
+            .unwrap();
+        assert_eq!(
+            best,
+            vec![9.0, 2.0],
+            "Forward's 9 counts only in the open state"
+        );
+        let argmax: Vec<i64> = (q + offsets).argmax(1).into_data().iter::<i64>().collect();
+        assert_eq!(argmax, vec![2, 1]);
+    }
 }

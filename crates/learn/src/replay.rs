@@ -41,6 +41,9 @@ pub struct Batch {
     pub rewards: Vec<f32>,
     /// How many transitions the batch holds.
     pub size: usize,
+    /// Per transition, whether Forward is closed in s′ (`actions.bumper_shield`): filled by
+    /// [`Batch::mark_forward_closed`], empty when nothing is closed.
+    pub next_forward_closed: Vec<bool>,
 }
 
 impl Replay {
@@ -179,6 +182,7 @@ impl Replay {
         batch.next_states.resize(size * per_state, 0.0);
         batch.actions.clear();
         batch.rewards.clear();
+        batch.next_forward_closed.clear();
         batch.size = size;
         let len = self.len() as u32;
         for b in 0..size {
@@ -197,6 +201,17 @@ impl Replay {
 }
 
 impl Batch {
+    /// Marks the transitions whose s′ shows a contact in its newest frame, where the bumper
+    /// shield closes Forward ([`mdrl_core::fusion::shows_contact`]).
+    pub fn mark_forward_closed(&mut self, stack_frames: usize, fusion: &mdrl_core::FusionConfig) {
+        let per_state = stack_frames * FRAME_LEN;
+        self.next_forward_closed = self
+            .next_states
+            .chunks_exact(per_state)
+            .map(|state| mdrl_core::fusion::shows_contact(&state[..FRAME_LEN], fusion))
+            .collect();
+    }
+
     /// Moves the stacked states out as tensors: `s` on `train_device` (where gradients are
     /// taken) and `s′` on `target_device` (where the target networks run), each
     /// `[batch, n, 60, 80]`.

@@ -292,6 +292,19 @@ impl RunConfig {
         }
         self.reward.validate().map_err(|e| e.within("reward"))?;
         self.actions.validate().map_err(|e| e.within("actions"))?;
+        if self.actions.bumper_shield && !(self.fusion.bumpers && self.fusion.no_reading_as_far) {
+            return Err(ConfigError::new(
+                "actions.bumper_shield",
+                "needs fusion.bumpers and fusion.no_reading_as_far: it reads a contact from the \
+                 band a pressed bumper writes as 0, which without them the camera can write too",
+            ));
+        }
+        if self.algorithm == Algorithm::Ddpg && self.actions.bumper_shield {
+            return Err(ConfigError::new(
+                "actions.bumper_shield",
+                "closes the discrete Forward action, so it works with DQN only",
+            ));
+        }
         self.fusion.validate().map_err(|e| e.within("fusion"))
     }
 
@@ -502,6 +515,29 @@ mod tests {
         assert_eq!(
             field(r#"{"memory": {"stack_frames": 17}}"#),
             "memory.stack_frames"
+        );
+        // The shield reads contacts from bumper bands, which the paper's fusion lacks.
+        assert_eq!(
+            field(r#"{"actions": {"bumper_shield": true}}"#),
+            "actions.bumper_shield"
+        );
+        assert_eq!(
+            field(r#"{"preset": "explore-ddpg", "actions": {"bumper_shield": true}}"#),
+            "actions.bumper_shield"
+        );
+        assert!(
+            RunConfig::from_json(
+                r#"{"preset": "explore-dqn-n8", "actions": {"bumper_shield": true}}"#
+            )
+            .is_ok()
+        );
+        assert_eq!(
+            field(r#"{"actions": {"turn_commit_steps": 0}}"#),
+            "actions.turn_commit_steps"
+        );
+        assert_eq!(
+            field(r#"{"actions": {"turn_hold_steps": 33}}"#),
+            "actions.turn_hold_steps"
         );
         assert_eq!(
             field(r#"{"memory": {"stack_frames": 0}}"#),

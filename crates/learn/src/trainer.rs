@@ -332,6 +332,10 @@ impl<B: Body> Trainer<B> {
         {
             self.replay
                 .sample(&mut self.rng, self.config.batch_size(), &mut self.batch);
+            if self.config.actions.bumper_shield {
+                self.batch
+                    .mark_forward_closed(self.config.memory.stack_frames, &self.config.fusion);
+            }
             match &mut self.agent {
                 Agent::Dqn(agent) => td_loss = Some(agent.learn(&mut self.batch)),
                 Agent::Ddpg(agent) => {
@@ -384,9 +388,19 @@ impl<B: Body> Trainer<B> {
             self.held_turn = (left > 1).then_some((action, left - 1));
             return action;
         }
-        let closed = self
+        let mut closed = [false; 3];
+        if let Some(opposite) = self
             .committed_turn
-            .and_then(|(turn, _)| turn.opposite_turn());
+            .and_then(|(turn, _)| turn.opposite_turn())
+        {
+            closed[opposite.index()] = true;
+        }
+        // self.frame is the newest frame of s_t.
+        if self.config.actions.bumper_shield
+            && fusion::shows_contact(self.frame.as_bytes(), &self.config.fusion)
+        {
+            closed[DiscreteAction::Forward.index()] = true;
+        }
         let action = dqn::explore_without(q, closed, epsilon, &mut self.rng);
         let (hold, commit) = (
             self.config.actions.turn_hold_steps,

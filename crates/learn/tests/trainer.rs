@@ -96,6 +96,41 @@ fn a_resumed_run_with_committed_turns_continues_exactly() {
     resumes_exactly(config);
 }
 
+/// How often a 400-step random drive in `simple` chose Forward right after a step that ended
+/// with a bumper pressed, and how many such steps there were.
+fn forward_after_contact(config: RunConfig) -> (usize, usize) {
+    let device = cpu_device();
+    let mut trainer = Trainer::new(config, body("simple", 4), &device).unwrap();
+    let (mut contacts, mut forwards) = (0, 0);
+    let mut pressed = false;
+    while !trainer.is_finished() {
+        let report = trainer.step(0.0).unwrap();
+        if pressed {
+            contacts += 1;
+            forwards += usize::from(!report.action.is_turning());
+        }
+        pressed = report.bumpers.contains(&true);
+    }
+    (forwards, contacts)
+}
+
+#[test]
+fn the_bumper_shield_closes_forward_while_a_bumper_is_pressed() {
+    let mut config = small("explore-dqn-n8", "simple");
+    config.steps = 400;
+    config.dqn.epsilon_start = 1.0;
+    config.dqn.epsilon_end = 1.0;
+    let (forwards, contacts) = forward_after_contact(config.clone());
+    assert!(
+        contacts > 10 && forwards > 0,
+        "random actions push on against contacts: {forwards} of {contacts}"
+    );
+    config.actions.bumper_shield = true;
+    let (forwards, contacts) = forward_after_contact(config);
+    assert!(contacts > 10, "{contacts} steps in contact");
+    assert_eq!(forwards, 0, "no Forward while a bumper is pressed");
+}
+
 /// The actions of a 300-step drive in `simple` under `config`.
 fn drive_actions(config: RunConfig) -> Vec<mdrl_core::Action> {
     let device = cpu_device();
