@@ -262,6 +262,26 @@ pub struct EvalArgs {
     /// collision, reward) to this file, one JSON object per line.
     #[arg(long, value_name = "FILE")]
     pub trace: Option<PathBuf>,
+    /// Drive with turns held this many steps instead of the weights' own setting
+    /// (`actions.turn_hold_steps`; 1 chooses every step).
+    #[arg(long, value_name = "STEPS", allow_negative_numbers = true)]
+    pub turn_hold_steps: Option<u32>,
+    /// Drive with the opposite turn closed this many steps after a turn instead of the
+    /// weights' own setting (`actions.turn_commit_steps`; 1 leaves every action open).
+    #[arg(long, value_name = "STEPS", allow_negative_numbers = true)]
+    pub turn_commit_steps: Option<u32>,
+    /// Drive with Forward closed while a bumper is pressed (`actions.bumper_shield`), `on` or
+    /// `off`, instead of the weights' own setting.
+    #[arg(long, value_name = "on|off", value_parser = parse_on_off)]
+    pub bumper_shield: Option<bool>,
+}
+
+fn parse_on_off(text: &str) -> Result<bool, String> {
+    match text {
+        "on" => Ok(true),
+        "off" => Ok(false),
+        _ => Err("expected on or off".into()),
+    }
 }
 
 fn parse_preset(text: &str) -> Result<String, String> {

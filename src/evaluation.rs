@@ -52,6 +52,50 @@ pub struct LearntRun {
     pub exploration: Option<f32>,
     /// Keep learning while driving (the paper's adaptation to a new world, section 3.2).
     pub learn: bool,
+    /// How the policy's actions are chosen, where it should differ from how it was trained.
+    pub choice: ChoiceOverride,
+}
+
+/// Action-choice options (`actions.turn_hold_steps`, `turn_commit_steps`, `bumper_shield`) to
+/// run trained weights with instead of the ones they were trained with: to see what each does
+/// to a policy without training it again. `None` keeps the weights' own.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize)]
+pub struct ChoiceOverride {
+    /// `actions.turn_hold_steps`.
+    pub turn_hold_steps: Option<u32>,
+    /// `actions.turn_commit_steps`.
+    pub turn_commit_steps: Option<u32>,
+    /// `actions.bumper_shield`.
+    pub bumper_shield: Option<bool>,
+}
+
+impl ChoiceOverride {
+    /// Whether anything is overridden.
+    pub fn is_empty(&self) -> bool {
+        *self == Self::default()
+    }
+
+    fn apply(&self, actions: &mut mdrl_core::ActionConfig) {
+        if let Some(steps) = self.turn_hold_steps {
+            actions.turn_hold_steps = steps;
+        }
+        if let Some(steps) = self.turn_commit_steps {
+            actions.turn_commit_steps = steps;
+        }
+        if let Some(on) = self.bumper_shield {
+            actions.bumper_shield = on;
+        }
+    }
+}
+
+/// The command-line flag of a run config field that [`LearntRun`] sets.
+fn flag_of(field: &str) -> &'static str {
+    match field {
+        "actions.turn_hold_steps" => "--turn-hold-steps",
+        "actions.turn_commit_steps" => "--turn-commit-steps",
+        "actions.bumper_shield" => "--bumper-shield",
+        _ => "--epsilon",
+    }
 }
 
 /// One step of a traced evaluation: where the body was, what the policy computed and did.
@@ -112,7 +156,10 @@ pub fn evaluate_policy_traced(
     config.dqn.epsilon_start = exploration;
     config.dqn.epsilon_end = exploration;
     config.ddpg.noise_sigma = exploration;
-    config.validate().map_err(|e| format!("--epsilon: {e}"))?;
+    run.choice.apply(&mut config.actions);
+    config
+        .validate()
+        .map_err(|e| format!("{}: {e}", flag_of(&e.field)))?;
 
     let body = SimBody::new(world, SimConfig::default(), run.seed).map_err(|e| e.to_string())?;
     let mut trainer = Trainer::new(config, body, &device).map_err(|e| e.to_string())?;

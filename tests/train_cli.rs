@@ -323,3 +323,77 @@ fn a_weights_file_with_any_byte_changed_is_refused_naming_it() {
         "{line}"
     );
 }
+
+#[test]
+fn eval_can_drive_weights_with_another_action_choice_and_says_so() {
+    // The shipped DQN with its turns held 5 steps: every run of one turn is whole holds.
+    let tmp = TempDir::new("eval-choice");
+    let weights =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("web/models/dqn-n8-simple.mdrl");
+    let weights = weights.to_str().unwrap();
+    let trace = tmp.0.join("trace.jsonl");
+    let line = ok(&[
+        "eval",
+        "--weights",
+        weights,
+        "--world",
+        "simple",
+        "--steps",
+        "400",
+        "--seed",
+        "3",
+        "--turn-hold-steps",
+        "5",
+        "--json",
+        "--trace",
+        trace.to_str().unwrap(),
+    ]);
+    let summary: serde_json::Value = serde_json::from_str(line.trim()).unwrap();
+    assert_eq!(
+        summary["choice_override"]["turn_hold_steps"], 5,
+        "{summary}"
+    );
+    let actions: Vec<String> = std::fs::read_to_string(&trace)
+        .unwrap()
+        .lines()
+        .map(|l| {
+            serde_json::from_str::<serde_json::Value>(l).unwrap()["action"]
+                .as_str()
+                .unwrap()
+                .to_string()
+        })
+        .collect();
+    let mut runs: Vec<usize> = Vec::new();
+    for (i, action) in actions.iter().enumerate() {
+        if action == "forward" {
+            continue;
+        }
+        if i > 0 && actions[i - 1] == *action {
+            *runs.last_mut().unwrap() += 1;
+        } else {
+            runs.push(1);
+        }
+    }
+    if actions.last().is_some_and(|a| a != "forward") {
+        runs.pop();
+    }
+    assert!(runs.len() > 3, "the policy turns: {runs:?}");
+    assert!(runs.iter().all(|n| n % 5 == 0), "{runs:?}");
+    // Bad values name their flag; the shield needs fusion options the shipped DQN lacks.
+    assert!(
+        refused(&["eval", "--weights", weights, "--turn-commit-steps", "0"])
+            .contains("--turn-commit-steps")
+    );
+    assert!(
+        refused(&["eval", "--weights", weights, "--turn-hold-steps", "-1"])
+            .contains("--turn-hold-steps")
+    );
+    assert!(
+        refused(&["eval", "--weights", weights, "--bumper-shield", "yes"])
+            .contains("--bumper-shield")
+    );
+    assert!(
+        refused(&["eval", "--weights", weights, "--bumper-shield", "on"])
+            .contains("--bumper-shield")
+    );
+}

@@ -6,7 +6,7 @@ use std::time::Instant;
 use mdrl_learn::{Algorithm, Policy, cpu_device};
 
 use crate::cli::EvalArgs;
-use crate::evaluation::{LearntRun, evaluate_policy, evaluate_policy_traced};
+use crate::evaluation::{ChoiceOverride, LearntRun, evaluate_policy, evaluate_policy_traced};
 use crate::world_arg;
 
 pub fn run(args: EvalArgs) -> Result<(), String> {
@@ -18,6 +18,11 @@ pub fn run(args: EvalArgs) -> Result<(), String> {
         seed: args.seed,
         exploration: args.epsilon,
         learn: args.learn,
+        choice: ChoiceOverride {
+            turn_hold_steps: args.turn_hold_steps,
+            turn_commit_steps: args.turn_commit_steps,
+            bumper_shield: args.bumper_shield,
+        },
     };
     let result = match &args.trace {
         None => evaluate_policy(&policy, world, run)?,
@@ -41,6 +46,10 @@ pub fn run(args: EvalArgs) -> Result<(), String> {
         let mut summary = serde_json::to_value(&result).expect("an evaluation serialises");
         summary["weights"] = args.weights.display().to_string().into();
         summary["trained_steps"] = policy.header.trained_steps.into();
+        if !run.choice.is_empty() {
+            summary["choice_override"] =
+                serde_json::to_value(run.choice).expect("an override serialises");
+        }
         println!("{summary}");
         return Ok(());
     }
@@ -62,6 +71,17 @@ pub fn run(args: EvalArgs) -> Result<(), String> {
         args.world,
         args.steps
     );
+    if !run.choice.is_empty() {
+        let shown = |v: Option<u32>| v.map_or("the weights'".to_string(), |n| n.to_string());
+        println!(
+            "  action choice   turns held {}, opposite turn closed {}, bumper shield {} (overridden)",
+            shown(run.choice.turn_hold_steps),
+            shown(run.choice.turn_commit_steps),
+            run.choice
+                .bumper_shield
+                .map_or("the weights'", |on| if on { "on" } else { "off" })
+        );
+    }
     println!("  coverage        {:.1} %", result.coverage);
     println!(
         "  collisions      {} ({:.1} per 1,000 steps)",
