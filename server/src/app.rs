@@ -7,7 +7,7 @@ use std::time::Duration;
 
 use axum::Router;
 use axum::extract::DefaultBodyLimit;
-use axum::http::{StatusCode, Uri};
+use axum::http::{StatusCode, Uri, header};
 use axum::response::{IntoResponse, Response};
 use axum::routing::{get, post};
 use tower_http::services::{ServeDir, ServeFile};
@@ -63,7 +63,49 @@ pub fn app(state: AppState) -> Router {
         .merge(stream)
         .merge(files)
         .fallback(not_found)
+        .layer(axum::middleware::map_response(json_api_errors))
         .with_state(state)
+}
+
+/// The largest error body that is turned into JSON; longer ones are cut (axum's own rejections
+/// are a line).
+const ERROR_TEXT_LIMIT: usize = 4 * 1024;
+
+/// Every error answer under `/api` as JSON `{"error": ...}`: what axum and tower answer
+/// themselves (a path that is not UTF-8, a method the route lacks, a body over the limit,
+/// the request timeout) comes as plain text or with an empty body; it is rewritten here with
+/// the same status, its text kept as the message (or the status's reason when empty).
+async fn json_api_errors(uri: Uri, response: Response) -> Response {
+    let status = response.status();
+    let is_json = response
+        .headers()
+        .get(header::CONTENT_TYPE)
+        .and_then(|v| v.to_str().ok())
+        .is_some_and(|v| v.starts_with("application/json"));
+    if !uri.path().starts_with("/api")
+        || !(status.is_client_error() || status.is_server_error())
+        || is_json
+    {
+        return response;
+    }
+    let (parts, body) = response.into_parts();
+    let text = match axum::body::to_bytes(body, ERROR_TEXT_LIMIT).await {
+        Ok(bytes) => String::from_utf8_lossy(&bytes).trim().to_string(),
+        Err(_) => String::new(),
+    };
+    let message = if text.is_empty() {
+        status.canonical_reason().unwrap_or("error").to_lowercase()
+    } else {
+        text
+    };
+    let mut answer = ApiError::with_status(status, message).into_response();
+    // Headers a client may need (Allow on a 405) stay; the body's own ones are the new body's.
+    for (name, value) in &parts.headers {
+        if name != header::CONTENT_TYPE && name != header::CONTENT_LENGTH {
+            answer.headers_mut().append(name.clone(), value.clone());
+        }
+    }
+    answer
 }
 
 /// Unknown paths: a JSON error under `/api`, plain text elsewhere.

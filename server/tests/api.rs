@@ -257,3 +257,68 @@ async fn runs_cut_off_by_a_crash_come_back_interrupted() {
         "a stray folder is left alone"
     );
 }
+
+#[tokio::test]
+async fn every_api_error_is_json_even_the_ones_axum_answers_itself() {
+    let data = TempDir::new("json-errors");
+    let app = TestApp::new(&data.0, 1);
+    let before = snapshot(&data.0);
+    let cases = [
+        // A path segment that is not UTF-8: the path extractor's rejection.
+        (
+            Request::get("/api/runs/%FF").body(Body::empty()).unwrap(),
+            StatusCode::BAD_REQUEST,
+        ),
+        // A method the route lacks: axum's empty 405.
+        (
+            Request::put("/api/runs").body(Body::empty()).unwrap(),
+            StatusCode::METHOD_NOT_ALLOWED,
+        ),
+        (
+            Request::delete("/api/worlds/simple")
+                .body(Body::empty())
+                .unwrap(),
+            StatusCode::METHOD_NOT_ALLOWED,
+        ),
+        // A body over the limit: the body limit's plain-text 413.
+        (
+            Request::post("/api/runs")
+                .header(header::CONTENT_TYPE, "application/json")
+                .body(Body::from(format!(
+                    r#"{{"world": "{}"}}"#,
+                    "x".repeat(100 * 1024)
+                )))
+                .unwrap(),
+            StatusCode::PAYLOAD_TOO_LARGE,
+        ),
+    ];
+    for (request, want) in cases {
+        let what = format!("{} {}", request.method(), request.uri());
+        let (status, bytes, headers) = app.send(request).await;
+        assert_eq!(status, want, "{what}");
+        assert_eq!(headers[header::CONTENT_TYPE], "application/json", "{what}");
+        let body: Value = serde_json::from_slice(&bytes).unwrap_or_else(|e| {
+            panic!(
+                "{what}: not JSON ({e}): {}",
+                String::from_utf8_lossy(&bytes)
+            )
+        });
+        assert!(
+            body["error"].as_str().is_some_and(|e| !e.is_empty()),
+            "{what}: {body}"
+        );
+        if want == StatusCode::METHOD_NOT_ALLOWED {
+            assert!(
+                headers.contains_key(header::ALLOW),
+                "{what} keeps its Allow header"
+            );
+        }
+    }
+    // Outside the API, files keep their plain answers.
+    let (status, _, headers) = app
+        .send(Request::get("/no-such-page").body(Body::empty()).unwrap())
+        .await;
+    assert_eq!(status, StatusCode::NOT_FOUND);
+    assert_ne!(headers[header::CONTENT_TYPE], "application/json");
+    assert_eq!(snapshot(&data.0), before, "nothing stored changed");
+}
