@@ -75,6 +75,26 @@ struct Inner {
     progress_interval: Duration,
 }
 
+/// The most runs that wait in the queue; one more is refused (429). A queued run holds no
+/// memory yet, but each is a directory and a promise of hours of machine time: past this, a
+/// client is looping, not planning.
+pub const MAX_QUEUED_RUNS: usize = 64;
+
+/// A 429 when the queue is full.
+fn queue_has_room(control: &Control) -> Result<(), ApiError> {
+    if control.queue.len() >= MAX_QUEUED_RUNS {
+        return Err(ApiError::with_status(
+            axum::http::StatusCode::TOO_MANY_REQUESTS,
+            format!(
+                "{} runs are queued, the most this server takes ({MAX_QUEUED_RUNS}); stop one or \
+                 wait until one starts",
+                control.queue.len()
+            ),
+        ));
+    }
+    Ok(())
+}
+
 /// Training runs and their queue. Cheap to clone; all clones share one runner.
 #[derive(Clone)]
 pub struct Runner {
@@ -140,13 +160,18 @@ impl Runner {
     }
 
     /// Creates a run of `config` (already validated, its world a shipped one) and queues it.
+    /// Refused, with nothing written, when [`MAX_QUEUED_RUNS`] wait already.
     pub fn create(
         &self,
         config: RunConfig,
         world: &mdrl_sim::World,
     ) -> Result<RunSummary, ApiError> {
-        if self.control().shutting_down {
-            return Err(ApiError::shutting_down());
+        {
+            let control = self.control();
+            if control.shutting_down {
+                return Err(ApiError::shutting_down());
+            }
+            queue_has_room(&control)?;
         }
         let id = {
             // One writer at a time picks ids, so two requests in the same second differ.
@@ -218,6 +243,7 @@ impl Runner {
             if control.active.contains_key(id) || control.queue.iter().any(|q| q == id) {
                 return Err(ApiError::conflict(format!("run {id} is already queued")));
             }
+            queue_has_room(&control)?;
             control.queue.push_back(id.to_string());
         }
         self.inner.set_status(id, RunStatus::Queued, None);

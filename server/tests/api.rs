@@ -322,3 +322,45 @@ async fn every_api_error_is_json_even_the_ones_axum_answers_itself() {
     assert_ne!(headers[header::CONTENT_TYPE], "application/json");
     assert_eq!(snapshot(&data.0), before, "nothing stored changed");
 }
+
+#[tokio::test]
+async fn the_queue_refuses_runs_past_its_limit_and_writes_nothing_for_them() {
+    let data = TempDir::new("queue-cap");
+    let app = TestApp::new(&data.0, 1);
+    // One run trains (a long one, stopped at the end); the rest wait.
+    let long = short_run(10_000_000);
+    let mut ids = Vec::new();
+    for _ in 0..=mdrl_server::runner::MAX_QUEUED_RUNS {
+        let (status, run) = app.post_json("/api/runs", &long).await;
+        assert_eq!(status, StatusCode::CREATED, "{run}");
+        ids.push(run["id"].as_str().unwrap().to_string());
+    }
+    let runs_before = std::fs::read_dir(data.0.join("runs")).unwrap().count();
+    let (status, body) = app.post_json("/api/runs", &long).await;
+    assert_eq!(status, StatusCode::TOO_MANY_REQUESTS, "{body}");
+    assert!(
+        body["error"]
+            .as_str()
+            .unwrap()
+            .contains(&mdrl_server::runner::MAX_QUEUED_RUNS.to_string()),
+        "{body}"
+    );
+    assert_eq!(
+        std::fs::read_dir(data.0.join("runs")).unwrap().count(),
+        runs_before,
+        "no directory for the refused run"
+    );
+    // A queued run stopped leaves room; another takes it; then resuming the stopped one is
+    // refused the same way.
+    let last = ids.last().unwrap().clone();
+    let (status, _) = app.post(&format!("/api/runs/{last}/stop")).await;
+    assert_eq!(status, StatusCode::OK);
+    let (status, _) = app.post_json("/api/runs", &long).await;
+    assert_eq!(status, StatusCode::CREATED);
+    let (status, body) = app.post(&format!("/api/runs/{last}/resume")).await;
+    assert_eq!(status, StatusCode::TOO_MANY_REQUESTS, "{body}");
+    let (_, run) = app.get(&format!("/api/runs/{last}")).await;
+    assert_eq!(run["status"], "stopped", "a refused resume changes nothing");
+    let (status, _) = app.post(&format!("/api/runs/{}/stop", ids[0])).await;
+    assert!(status.is_success());
+}

@@ -84,6 +84,7 @@ pub fn openapi() -> Value {
                         "400": error_response("Malformed JSON, a wrong type, an unknown or out-of-range field, an unknown world; `field` names it"),
                         "413": error_response("The body is over 64 KiB"),
                         "415": error_response("The body is not application/json"),
+                        "429": error_response(&format!("{} runs wait in the queue already, the most it takes", crate::runner::MAX_QUEUED_RUNS)),
                         "503": error_response("The server is shutting down")
                     }
                 }
@@ -140,7 +141,7 @@ pub fn openapi() -> Value {
             "/api/runs/{id}/resume": { "post": {
                 "summary": "Queue a stopped, failed or interrupted run to continue from its last checkpoint",
                 "parameters": [id_parameter()],
-                "responses": { "200": json_response("Queued", run_ref()), "400": bad_id.clone(), "404": not_found.clone(), "409": conflict, "503": error_response("The server is shutting down") }
+                "responses": { "200": json_response("Queued", run_ref()), "400": bad_id.clone(), "404": not_found.clone(), "409": conflict, "429": error_response("The queue is full"), "503": error_response("The server is shutting down") }
             }},
             "/api/runs/{id}/weights": { "get": {
                 "summary": "The run's latest inference weights (weights.mdrl), the format the browser and the robot load",
