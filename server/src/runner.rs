@@ -115,7 +115,9 @@ impl Runner {
             let metrics = mdrl_learn::run_dir::RunDir::existing(&store.dir(&stored.id))
                 .and_then(|dir| dir.read_metrics())
                 .unwrap_or_default();
-            let entry = entry_from(stored, metrics.last().cloned());
+            let mut entry = entry_from(stored, metrics.last().cloned());
+            // A run cut off by a crash last wrote its status when it started (step 0).
+            entry.summary.step = checkpoint_step(&store, &entry.summary.id, entry.summary.step);
             runs.insert(entry.summary.id.clone(), entry);
         }
         Ok(Self {
@@ -427,6 +429,24 @@ impl Inner {
     }
 }
 
+/// `message` with the run directory's path taken out of it, so that a file is named as the
+/// run knows it (`config.json`), not by where the server keeps it.
+fn without_dir(message: &str, dir: &std::path::Path) -> String {
+    let dir = dir.display().to_string();
+    message
+        .replace(&format!("{dir}/"), "")
+        .replace(&dir, "the run's directory")
+}
+
+/// The step a stopped or interrupted run continues from: that of its last checkpoint, which the
+/// weights written beside it record, or the status file's if there are none.
+fn checkpoint_step(store: &RunStore, id: &str, status_step: u64) -> u64 {
+    std::fs::read(store.weights(id))
+        .ok()
+        .and_then(|bytes| mdrl_learn::Policy::read_header(&bytes).ok())
+        .map_or(status_step, |header| header.trained_steps.max(status_step))
+}
+
 /// The body of a training thread: train, then record how it ended and free the slot.
 fn run_thread(inner: Arc<Inner>, id: String, stop: Arc<AtomicU8>) {
     let outcome =
@@ -443,7 +463,9 @@ fn run_thread(inner: Arc<Inner>, id: String, stop: Arc<AtomicU8>) {
         }
         Ok(Err(e)) => {
             tracing::error!("run {id} failed: {e}");
-            (RunStatus::Failed, Some(e.to_string()))
+            // The API shows the error: files by their name in the run, not the server's path.
+            let dir = inner.store.dir(&id);
+            (RunStatus::Failed, Some(without_dir(&e.to_string(), &dir)))
         }
         Err(_) => {
             tracing::error!("run {id}: its training thread panicked");
@@ -524,4 +546,26 @@ fn train(inner: &Inner, id: &str, stop: &AtomicU8) -> Result<(Ended, u64), JobEr
         }
     }
     Ok((Ended::Finished, job.steps()))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn errors_name_files_as_the_run_knows_them() {
+        let dir = std::path::Path::new("/srv/mdrl/data/runs/simple__dqn__n8__1__x");
+        assert_eq!(
+            without_dir(
+                "reading /srv/mdrl/data/runs/simple__dqn__n8__1__x/config.json: No such file",
+                dir
+            ),
+            "reading config.json: No such file"
+        );
+        assert_eq!(
+            without_dir("cannot open /srv/mdrl/data/runs/simple__dqn__n8__1__x", dir),
+            "cannot open the run's directory"
+        );
+        assert_eq!(without_dir("no path here", dir), "no path here");
+    }
 }

@@ -234,6 +234,21 @@ async fn runs_cut_off_by_a_crash_come_back_interrupted() {
     let mut running = store.create("was-running", &config).unwrap();
     running.status = mdrl_server::RunStatus::Running;
     store.write_status("was-running", &running).unwrap();
+    // Its last checkpoint was at step 250: the weights written beside it say so, while the
+    // status file still holds the step it started at.
+    {
+        let scratch = data.0.join("scratch");
+        let mut small = config.clone();
+        small.memory.replay_capacity = 100;
+        let world = mdrl_sim::shipped::world("simple").unwrap().unwrap();
+        let body = mdrl_sim::SimBody::new(world, mdrl_sim::SimConfig::default(), 1).unwrap();
+        let job = mdrl_learn::Job::create(&scratch, small, body).unwrap();
+        let mut policy = job.policy();
+        policy.header.trained_steps = 250;
+        std::fs::write(store.weights("was-running"), policy.to_bytes()).unwrap();
+        drop(job);
+        std::fs::remove_dir_all(scratch).unwrap();
+    }
     let mut finished = store.create("was-finished", &config).unwrap();
     finished.status = mdrl_server::RunStatus::Finished;
     store.write_status("was-finished", &finished).unwrap();
@@ -252,6 +267,8 @@ async fn runs_cut_off_by_a_crash_come_back_interrupted() {
         [("was-finished", "finished"), ("was-running", "interrupted")]
     );
     assert_eq!(runs[1]["config"]["memory"]["stack_frames"], 5);
+    assert_eq!(runs[1]["step"], 250, "the step its checkpoint holds");
+    assert_eq!(runs[0]["step"], 0, "no weights: the status file's step");
     assert!(
         data.0.join("runs/half-made").is_dir(),
         "a stray folder is left alone"
