@@ -216,7 +216,9 @@ impl RunConfig {
     ///   visited in the last 1,000 steps;
     /// - Double DQN targets, the Huber loss, γ = 0.9, a learning rate of 2.5 × 10⁻⁴;
     /// - 40,000 steps, one update every 4 steps, ε annealed over 30,000 steps, a checkpoint
-    ///   every 2,500 steps.
+    ///   every 2,500 steps;
+    /// - turns held 4 steps and committed 4 steps (the opposite turn closed), and the bumper
+    ///   shield (Forward closed while a bumper is pressed).
     pub fn explore_dqn(name: &str, n: usize) -> Self {
         let paper = Self::preset(&format!("dqn-n{n}")).expect("a paper preset");
         Self {
@@ -242,6 +244,12 @@ impl RunConfig {
                 bumpers: true,
                 no_reading_as_far: true,
                 ..paper.fusion.clone()
+            },
+            actions: ActionConfig {
+                turn_hold_steps: 4,
+                turn_commit_steps: 4,
+                bumper_shield: true,
+                ..paper.actions.clone()
             },
             ..paper
         }
@@ -434,6 +442,7 @@ mod tests {
             assert!(ours.fusion.bumpers && ours.fusion.no_reading_as_far);
             assert!(ours.reward.novelty_bonus > 0.0 && ours.reward.collision_penalty > 0.0);
             assert!(ours.dqn.double);
+            assert!(ours.actions.bumper_shield && ours.actions.turn_commit_steps > 1);
             // Everything not listed in RunConfig::explore_dqn is the paper's.
             let unchanged = RunConfig {
                 preset: paper.preset.clone(),
@@ -443,6 +452,7 @@ mod tests {
                 dqn: paper.dqn.clone(),
                 reward: paper.reward.clone(),
                 fusion: paper.fusion.clone(),
+                actions: paper.actions.clone(),
                 ..ours.clone()
             };
             assert_eq!(unchanged, paper);

@@ -103,6 +103,7 @@ fn a_dqn_update_moves_q_toward_its_target() {
         actions: vec![[0.0, 0.0], [1.0, 0.0], [2.0, 0.0], [2.0, 0.0]],
         rewards: vec![5.0; 4],
         size: 4,
+        next_forward_closed: Vec::new(),
     };
     let q_taken = |agent: &DqnAgent| -> Vec<f32> {
         (0..4)
@@ -149,6 +150,7 @@ fn a_ddpg_update_changes_both_actor_and_critic() {
         actions: vec![[0.5, 0.5]; 4],
         rewards: vec![1.0; 4],
         size: 4,
+        next_forward_closed: Vec::new(),
     };
     let (critic_loss, actor_loss) = agent.learn(&mut batch);
     assert!(critic_loss.is_finite() && actor_loss.is_finite());
@@ -195,6 +197,7 @@ fn double_dqn_values_the_online_networks_choice_with_the_target_network() {
         actions: (0..8).map(|i| [(i % 3) as f32, 0.0]).collect(),
         rewards: values(8),
         size: 8,
+        next_forward_closed: Vec::new(),
     };
     for double in [false, true] {
         let config = DqnConfig {

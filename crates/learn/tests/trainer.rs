@@ -90,6 +90,8 @@ fn a_resumed_run_with_committed_turns_continues_exactly() {
     // The last turn and its window are in the checkpoint: without them the resumed run could
     // reverse a turn the uninterrupted one may not.
     let mut config = small("explore-dqn-n8", "simple");
+    // The paper's action choice, and only the option under test.
+    config.actions = mdrl_core::ActionConfig::default();
     config.actions.turn_commit_steps = 6;
     config.dqn.epsilon_anneal_steps = 100;
     config.dqn.epsilon_end = 0.5;
@@ -117,6 +119,8 @@ fn forward_after_contact(config: RunConfig) -> (usize, usize) {
 #[test]
 fn the_bumper_shield_closes_forward_while_a_bumper_is_pressed() {
     let mut config = small("explore-dqn-n8", "simple");
+    // The paper's action choice, and only the option under test.
+    config.actions = mdrl_core::ActionConfig::default();
     config.steps = 400;
     config.dqn.epsilon_start = 1.0;
     config.dqn.epsilon_end = 1.0;
@@ -167,6 +171,8 @@ fn shortest_reversal(actions: &[mdrl_core::Action]) -> Option<usize> {
 #[test]
 fn a_committed_turn_keeps_the_opposite_turn_closed_but_forward_open() {
     let mut config = small("explore-dqn-n8", "simple");
+    // The paper's action choice, and only the option under test.
+    config.actions = mdrl_core::ActionConfig::default();
     config.steps = 300;
     config.dqn.epsilon_start = 1.0;
     config.dqn.epsilon_end = 1.0;
@@ -220,6 +226,8 @@ fn turn_run_lengths(config: RunConfig) -> Vec<usize> {
 #[test]
 fn a_held_turn_runs_its_whole_hold_before_the_policy_chooses_again() {
     let mut config = small("explore-dqn-n8", "simple");
+    // The paper's action choice, and only the option under test.
+    config.actions = mdrl_core::ActionConfig::default();
     config.steps = 300;
     config.dqn.epsilon_start = 1.0;
     config.dqn.epsilon_end = 1.0;
