@@ -318,3 +318,82 @@ fn bad_sweep_files_are_refused_naming_the_field() {
     let e = mdrl(&["report", tmp.0.join("nothing").to_str().unwrap()]);
     assert!(String::from_utf8_lossy(&e.stderr).contains("SWEEP_DIR"));
 }
+
+/// A one-run sweep (one config, one seed, 60 steps, the final weights, one 20-step drive).
+fn write_small_sweep(dir: &Path) -> PathBuf {
+    let text = r#"{
+        "name": "pinned",
+        "configs": [{"name": "n1", "config": {"preset": "dqn-n1", "steps": 60, "learning_starts": 20,
+            "metrics_window": 20, "checkpoint_every": 60, "memory": {"replay_capacity": 100},
+            "dqn": {"batch_size": 4}}}],
+        "seeds": [3],
+        "checkpoint": {"rule": "final"},
+        "evaluation": {"worlds": ["simple"], "seeds": [7], "epsilons": [0], "steps": 20},
+        "baselines": ["forward"]
+    }"#;
+    let path = dir.join("pinned.json");
+    std::fs::write(&path, text).unwrap();
+    path
+}
+
+#[test]
+fn a_sweep_trains_with_the_settings_pinned_when_it_started_not_todays_preset() {
+    let tmp = TempDir::new("sweep-pinned");
+    let sweep = write_small_sweep(&tmp.0);
+    let fresh = tmp.0.join("fresh");
+    ok(&[
+        "sweep",
+        sweep.to_str().unwrap(),
+        "--out",
+        fresh.to_str().unwrap(),
+    ]);
+    let pinned: Value =
+        serde_json::from_slice(&std::fs::read(fresh.join("configs/n1.json")).unwrap()).unwrap();
+    let mut trained: Value =
+        serde_json::from_slice(&std::fs::read(fresh.join("runs/n1/seed-3/config.json")).unwrap())
+            .unwrap();
+    assert_eq!(trained["seed"], 3);
+    trained["seed"] = 0.into();
+    assert_eq!(
+        pinned, trained,
+        "the pinned config is the one trained, seed aside"
+    );
+
+    // A sweep whose config was pinned with other settings (as when a preset has changed since
+    // it started) trains with the pinned ones, and says so.
+    let old = tmp.0.join("old");
+    let mut older = pinned.clone();
+    older["dqn"]["learning_rate"] = 0.000123.into();
+    std::fs::create_dir_all(old.join("configs")).unwrap();
+    std::fs::write(old.join("configs/n1.json"), older.to_string()).unwrap();
+    let output = mdrl(&[
+        "sweep",
+        sweep.to_str().unwrap(),
+        "--out",
+        old.to_str().unwrap(),
+    ]);
+    assert!(output.status.success());
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert!(
+        stderr.contains("changed since this sweep started"),
+        "{stderr}"
+    );
+    let trained: Value =
+        serde_json::from_slice(&std::fs::read(old.join("runs/n1/seed-3/config.json")).unwrap())
+            .unwrap();
+    assert_eq!(trained["dqn"]["learning_rate"], 0.000123);
+
+    // A damaged pinned config is refused, naming its file.
+    let damaged = tmp.0.join("damaged");
+    std::fs::create_dir_all(damaged.join("configs")).unwrap();
+    std::fs::write(damaged.join("configs/n1.json"), "{\"steps\": ").unwrap();
+    let output = mdrl(&[
+        "sweep",
+        sweep.to_str().unwrap(),
+        "--out",
+        damaged.to_str().unwrap(),
+    ]);
+    assert_eq!(output.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&output.stderr).contains("configs/n1.json"));
+    assert!(!damaged.join("runs").exists(), "nothing trained");
+}

@@ -37,6 +37,8 @@ pub fn run(args: SweepArgs) -> Result<(), String> {
         return Ok(());
     }
     pin_spec(&args.sweep, &spec, &dir)?;
+    let configs = crate::sweep::pinned_configs::pin(&spec, &dir)
+        .map_err(|e| format!("SWEEP {}: {e}", args.sweep.display()))?;
     let stop = Arc::new(AtomicBool::new(false));
     {
         let flag = stop.clone();
@@ -52,7 +54,7 @@ pub fn run(args: SweepArgs) -> Result<(), String> {
         spec.baselines.len(),
         args.jobs
     );
-    let failures = local::run_all(&spec, &dir, args.jobs as usize, stop.clone());
+    let failures = local::run_all(&spec, &configs, &dir, args.jobs as usize, stop.clone());
     if stop.load(Ordering::SeqCst) {
         return Err(format!(
             "interrupted: checkpoints saved; continue with the same command (mdrl sweep {})",

@@ -3,6 +3,7 @@
 //!
 //! ```text
 //! DIR/sweep.json                          the sweep file as it started (the protocol, fixed)
+//! DIR/configs/CONFIG.json                 each config's full settings as they started (pinned)
 //! DIR/runs/CONFIG/seed-S/config.json      a run: its config, metrics.jsonl, run.json,
 //!                        metrics.jsonl    choice.json, validation/ and eval/ (kept), and
 //!                        run.json         checkpoint.bin, weights.mdrl, weights/ (ignored)

@@ -8,6 +8,7 @@ use std::sync::{Arc, Mutex};
 use std::time::Instant;
 
 use mdrl_core::BaselinePolicy;
+use mdrl_learn::RunConfig;
 
 use super::evaluate_task::{self, INTERRUPTED};
 use super::layout;
@@ -95,6 +96,7 @@ pub fn progress(spec: &SweepSpec, sweep: &Path, task: &Task) -> String {
 /// Does one task to the end, or until `stop`; the line to log.
 pub fn run_task(
     spec: &SweepSpec,
+    configs: &[RunConfig],
     sweep: &Path,
     task: &Task,
     stop: &AtomicBool,
@@ -103,7 +105,11 @@ pub fn run_task(
     match task {
         Task::Run { index, seed } => {
             let dir = task.dir(spec, sweep);
-            let config = spec.run_config(*index, *seed).map_err(|e| e.to_string())?;
+            // The settings pinned when the sweep started (`pinned_configs`), with this seed.
+            let config = RunConfig {
+                seed: *seed,
+                ..configs[*index].clone()
+            };
             let trained =
                 train_task::train(&dir, &spec.configs[*index].name, config.clone(), stop)?;
             if trained == Trained::Interrupted {
@@ -137,6 +143,7 @@ pub fn run_task(
 /// every task save and return, and is reported as their failure.
 pub fn run_all(
     spec: &SweepSpec,
+    configs: &[RunConfig],
     sweep: &Path,
     jobs: usize,
     stop: Arc<AtomicBool>,
@@ -156,7 +163,7 @@ pub fn run_all(
                     let task = &tasks[i];
                     let label = task.label(spec);
                     eprintln!("[{}/{total}] {label}: started", i + 1);
-                    match run_task(spec, sweep, task, &stop) {
+                    match run_task(spec, configs, sweep, task, &stop) {
                         Ok(line) => eprintln!("[{}/{total}] {label}: {line}", i + 1),
                         Err(why) => {
                             eprintln!("[{}/{total}] {label}: {why}", i + 1);

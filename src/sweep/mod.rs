@@ -4,6 +4,7 @@
 pub mod evaluate_task;
 pub mod layout;
 pub mod local;
+pub mod pinned_configs;
 pub mod provenance;
 pub mod spec;
 pub mod train_task;
