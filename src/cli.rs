@@ -157,10 +157,11 @@ pub struct ServeArgs {
     /// The robot keeps learning on board.
     #[arg(long, requires = "robot_kobuki")]
     pub robot_learn: bool,
-    /// Driving routes (connect, policy, stop) from off the loopback interface need
-    /// `Authorization: Bearer TOKEN`; without a token they are refused.
-    #[arg(long, value_name = "TOKEN")]
-    pub robot_token: Option<String>,
+    /// Every route that changes something (runs: create, stop, resume, delete; the robot:
+    /// connect, policy, stop) needs `Authorization: Bearer TOKEN` from off the loopback
+    /// interface; without a token such requests are refused. Reading needs nothing.
+    #[arg(long, value_name = "TOKEN", alias = "robot-token")]
+    pub token: Option<String>,
 }
 
 #[derive(Debug, clap::Args)]

@@ -244,7 +244,7 @@ fn serve_drives_the_emulated_robot_switches_its_policy_and_stops_it() {
         s("depth_size"),
         "--robot-weights".into(),
         id.clone(),
-        "--robot-token".into(),
+        "--token".into(),
         "tok".into(),
     ];
     let mut server = Server::start(&data.0, &site.0, &flags);

@@ -9,6 +9,7 @@
 #![recursion_limit = "256"]
 
 pub mod app;
+pub mod auth;
 pub mod error;
 pub mod events;
 pub mod json_body;
@@ -49,9 +50,9 @@ pub struct ServeOptions {
     pub max_concurrent_runs: usize,
     /// A robot to connect at start-up (`--robot-kobuki` and the rest).
     pub robot: Option<RobotStartup>,
-    /// The token driving routes need from off the loopback interface (`--robot-token`); with
-    /// none they are refused from anywhere but this machine.
-    pub robot_token: Option<String>,
+    /// The token every route that changes something needs from off the loopback interface
+    /// (`--token`); with none they are refused from anywhere but this machine.
+    pub token: Option<String>,
 }
 
 /// A robot to connect at start-up, as `POST /api/robot/connect` would.
@@ -71,12 +72,13 @@ pub fn state(options: &ServeOptions) -> std::io::Result<(AppState, ShutdownTrigg
     let store = RunStore::open(&options.data_dir)?;
     let runner = Runner::new(store, options.max_concurrent_runs, PROGRESS_INTERVAL)?;
     let (sender, receiver) = tokio::sync::watch::channel(false);
-    let robot = RobotBridge::new(options.data_dir.clone(), options.robot_token.clone());
+    let robot = RobotBridge::new(options.data_dir.clone());
     let state = AppState {
         runner: runner.clone(),
         site: SiteDirs::at(options.site_root.clone()),
         shutdown: receiver,
         robot: robot.clone(),
+        token: options.token.clone().filter(|t| !t.is_empty()),
     };
     Ok((
         state,

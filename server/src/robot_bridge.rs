@@ -289,7 +289,6 @@ enum Slot {
 
 struct Inner {
     data_dir: PathBuf,
-    token: Option<String>,
     state: RwLock<RobotState>,
     events: broadcast::Sender<RobotEvent>,
     slot: Mutex<Slot>,
@@ -304,23 +303,17 @@ pub struct RobotBridge {
 }
 
 impl RobotBridge {
-    /// A bridge with no robot; runs on the robot go to `DATA/robot/`. Driving routes from off
-    /// the loopback interface need `token` (none: they are refused).
-    pub fn new(data_dir: PathBuf, token: Option<String>) -> Self {
-        Self::with_interval(data_dir, token, STATE_INTERVAL)
+    /// A bridge with no robot; runs on the robot go to `DATA/robot/`.
+    pub fn new(data_dir: PathBuf) -> Self {
+        Self::with_interval(data_dir, STATE_INTERVAL)
     }
 
     /// A bridge that sends state events at most once per `state_interval`.
-    pub fn with_interval(
-        data_dir: PathBuf,
-        token: Option<String>,
-        state_interval: Duration,
-    ) -> Self {
+    pub fn with_interval(data_dir: PathBuf, state_interval: Duration) -> Self {
         let (events, _) = broadcast::channel(EVENT_BUFFER);
         Self {
             inner: Arc::new(Inner {
                 data_dir,
-                token: token.filter(|t| !t.is_empty()),
                 state: RwLock::new(RobotState::disconnected()),
                 events,
                 slot: Mutex::new(Slot::Idle),
@@ -328,11 +321,6 @@ impl RobotBridge {
                 shutting_down: AtomicBool::new(false),
             }),
         }
-    }
-
-    /// The token driving routes need from off the loopback interface, if one was given.
-    pub fn token(&self) -> Option<&str> {
-        self.inner.token.as_deref()
     }
 
     /// The state now.

@@ -43,4 +43,7 @@ pub struct AppState {
     pub shutdown: watch::Receiver<bool>,
     /// The robot the server drives, if one is connected.
     pub robot: RobotBridge,
+    /// The token every route that changes something needs from off the loopback interface
+    /// (`mdrl serve --token`); none: such requests are refused ([`crate::auth::Operator`]).
+    pub token: Option<String>,
 }

@@ -381,3 +381,106 @@ async fn the_queue_refuses_runs_past_its_limit_and_writes_nothing_for_them() {
     let (status, _) = app.post(&format!("/api/runs/{}/stop", ids[0])).await;
     assert!(status.is_success());
 }
+
+/// `method uri` with `body`, from `peer`, with `authorization` as the header's whole value.
+async fn from_peer(
+    app: &TestApp,
+    method: &str,
+    uri: &str,
+    body: Option<&str>,
+    peer: &str,
+    authorization: Option<&str>,
+) -> (StatusCode, Value) {
+    let mut request = Request::builder().method(method).uri(uri);
+    if body.is_some() {
+        request = request.header(header::CONTENT_TYPE, "application/json");
+    }
+    if let Some(value) = authorization {
+        request = request.header(header::AUTHORIZATION, value);
+    }
+    let mut request = request
+        .body(Body::from(body.unwrap_or("").to_string()))
+        .unwrap();
+    let addr: std::net::SocketAddr = peer.parse().unwrap();
+    request
+        .extensions_mut()
+        .insert(axum::extract::connect_info::ConnectInfo(addr));
+    let (status, bytes, _) = app.send(request).await;
+    (
+        status,
+        serde_json::from_slice(&bytes).unwrap_or(Value::Null),
+    )
+}
+
+#[tokio::test]
+async fn changing_runs_from_another_machine_needs_the_token_and_reading_does_not() {
+    const REMOTE: &str = "192.0.2.7:40000";
+    let data = TempDir::new("run-guard");
+    let open = TestApp::new(&data.0, 1);
+    let run = short_run(40);
+    let (status, created) = open.post_json("/api/runs", &run).await;
+    assert_eq!(status, StatusCode::CREATED, "from this machine: {created}");
+    let id = created["id"].as_str().unwrap().to_string();
+    let before = snapshot(&data.0.join("runs"));
+    let changing = [
+        ("POST", "/api/runs".to_string(), Some(run.as_str())),
+        ("POST", format!("/api/runs/{id}/stop"), None),
+        ("POST", format!("/api/runs/{id}/resume"), None),
+        ("DELETE", format!("/api/runs/{id}"), None),
+    ];
+    for (method, uri, body) in &changing {
+        for auth in [None, Some("Bearer guess")] {
+            let (status, answer) = from_peer(&open, method, uri, *body, REMOTE, auth).await;
+            assert_eq!(
+                status,
+                StatusCode::FORBIDDEN,
+                "{method} {uri} {auth:?}: {answer}"
+            );
+            assert!(
+                answer["error"].as_str().unwrap().contains("this machine"),
+                "{answer}"
+            );
+        }
+    }
+    // Reading is open.
+    for uri in [
+        "/api/runs".to_string(),
+        format!("/api/runs/{id}"),
+        format!("/api/runs/{id}/metrics"),
+    ] {
+        let (status, _) = from_peer(&open, "GET", &uri, None, REMOTE, None).await;
+        assert_eq!(status, StatusCode::OK, "GET {uri}");
+    }
+    drop(open);
+
+    // With a token: refused without it or with a wrong one, accepted with it, the scheme's
+    // name in any case.
+    let guarded = TestApp::with_token(&data.0, 1, Some("s3cret"));
+    for auth in [
+        None,
+        Some("Bearer s3cre"),
+        Some("Basic s3cret"),
+        Some("Bearer S3CRET"),
+    ] {
+        let (status, answer) =
+            from_peer(&guarded, "POST", "/api/runs", Some(&run), REMOTE, auth).await;
+        assert_eq!(status, StatusCode::FORBIDDEN, "{auth:?}: {answer}");
+    }
+    assert_eq!(
+        snapshot(&data.0.join("runs")).len(),
+        before.len(),
+        "nothing refused was written"
+    );
+    for scheme in ["Bearer", "bearer", "BEARER"] {
+        let (status, answer) = from_peer(
+            &guarded,
+            "POST",
+            "/api/runs",
+            Some(&run),
+            REMOTE,
+            Some(&format!("{scheme} s3cret")),
+        )
+        .await;
+        assert_eq!(status, StatusCode::CREATED, "{scheme}: {answer}");
+    }
+}

@@ -47,13 +47,18 @@ pub struct TestApp {
 
 impl TestApp {
     pub fn new(data: &Path, max_runs: usize) -> Self {
+        Self::with_token(data, max_runs, None)
+    }
+
+    /// An app whose changing routes take `token` from off the loopback interface.
+    pub fn with_token(data: &Path, max_runs: usize, token: Option<&str>) -> Self {
         let options = ServeOptions {
             addr: "127.0.0.1:0".parse().unwrap(),
             data_dir: data.to_path_buf(),
             site_root: site_root(),
             max_concurrent_runs: max_runs,
             robot: None,
-            robot_token: None,
+            token: token.map(String::from),
         };
         let (state, trigger) = mdrl_server::state(&options).unwrap();
         let router = mdrl_server::app(state.clone());
@@ -73,7 +78,7 @@ impl TestApp {
             site_root: site_root(),
             max_concurrent_runs: 1,
             robot: None,
-            robot_token: None,
+            token: None,
         };
         let (_, trigger) = mdrl_server::state(&options).unwrap();
         Self {
@@ -98,7 +103,26 @@ impl TestApp {
         response.into_body()
     }
 
+    /// Sends `request` as from this machine (a loopback peer address) unless it names its own
+    /// peer, as the real server's connections always do.
     pub async fn send(
+        &self,
+        mut request: Request<Body>,
+    ) -> (StatusCode, Vec<u8>, axum::http::HeaderMap) {
+        use axum::extract::connect_info::ConnectInfo;
+        if request
+            .extensions()
+            .get::<ConnectInfo<std::net::SocketAddr>>()
+            .is_none()
+        {
+            let local: std::net::SocketAddr = "127.0.0.1:50000".parse().unwrap();
+            request.extensions_mut().insert(ConnectInfo(local));
+        }
+        self.send_raw(request).await
+    }
+
+    /// Sends `request` as it is: with no peer address, the guard counts it as off the loopback.
+    pub async fn send_raw(
         &self,
         request: Request<Body>,
     ) -> (StatusCode, Vec<u8>, axum::http::HeaderMap) {

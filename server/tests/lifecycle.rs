@@ -240,7 +240,8 @@ async fn a_slow_follower_is_told_it_lagged_and_the_stream_goes_on() {
         runner,
         site: mdrl_server::SiteDirs::at(common::site_root()),
         shutdown,
-        robot: mdrl_server::RobotBridge::new(data.0.clone(), None),
+        robot: mdrl_server::RobotBridge::new(data.0.clone()),
+        token: None,
     };
     let app = TestApp::from_state(state, &data.0);
     let (_, run) = app.post_json("/api/runs", &short_run(150)).await;

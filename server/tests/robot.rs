@@ -40,7 +40,8 @@ fn app_with(data: &Path, models: &Path, token: Option<&str>) -> TestApp {
         runner,
         site,
         shutdown,
-        robot: mdrl_server::RobotBridge::new(data.to_path_buf(), token.map(String::from)),
+        robot: mdrl_server::RobotBridge::new(data.to_path_buf()),
+        token: token.map(String::from),
     };
     TestApp::from_state(state, data)
 }
@@ -67,7 +68,7 @@ async fn drive(
         let addr: SocketAddr = peer.parse().unwrap();
         request.extensions_mut().insert(ConnectInfo(addr));
     }
-    let (status, bytes, _) = app.send(request).await;
+    let (status, bytes, _) = app.send_raw(request).await;
     (
         status,
         serde_json::from_slice(&bytes).unwrap_or(Value::Null),
@@ -291,7 +292,10 @@ async fn driving_routes_refuse_off_loopback_requests_without_the_token() {
                 StatusCode::FORBIDDEN,
                 "{uri} from {peer:?}: {answer}"
             );
-            assert!(answer["error"].as_str().unwrap().contains("this machine"));
+            assert!(
+                answer["error"].as_str().unwrap().contains("this machine"),
+                "{answer}"
+            );
         }
         // The same request from this machine passes the guard (and fails later, or not).
         for local in [LOCAL, "[::1]:4000"] {

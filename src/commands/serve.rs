@@ -42,7 +42,7 @@ pub fn run(args: ServeArgs) -> Result<(), String> {
         site_root,
         max_concurrent_runs: args.max_runs as usize,
         robot,
-        robot_token: args.robot_token,
+        token: args.token,
     };
     let runtime = tokio::runtime::Builder::new_multi_thread()
         .enable_all()

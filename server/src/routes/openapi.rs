@@ -36,8 +36,9 @@ pub fn openapi() -> Value {
     let not_found = error_response("No run with that id");
     let bad_id = error_response("The id is not a valid id");
     let conflict = error_response("The run's status does not allow it");
-    let forbidden =
-        error_response("A driving route from off the loopback interface without the robot token");
+    let forbidden = error_response(
+        "A route that changes something, from off the loopback interface without the server's token",
+    );
     json!({
         "openapi": "3.1.0",
         "info": {
@@ -74,6 +75,7 @@ pub fn openapi() -> Value {
                 },
                 "post": {
                     "summary": "Start a run from a run config: the preset it names (dqn-n8 if none) with the given fields over it",
+                    "security": [{}, { "token": [] }],
                     "requestBody": { "required": true, "content": { "application/json": { "schema": { "$ref": "#/components/schemas/RunConfig" } } } },
                     "responses": {
                         "201": {
@@ -83,6 +85,7 @@ pub fn openapi() -> Value {
                         },
                         "400": error_response("Malformed JSON, a wrong type, an unknown or out-of-range field, an unknown world; `field` names it"),
                         "413": error_response("The body is over 64 KiB"),
+                        "403": forbidden.clone(),
                         "415": error_response("The body is not application/json"),
                         "429": error_response(&format!("{} runs wait in the queue already, the most it takes", crate::runner::MAX_QUEUED_RUNS)),
                         "503": error_response("The server is shutting down")
@@ -98,7 +101,8 @@ pub fn openapi() -> Value {
                 "delete": {
                     "summary": "Delete a run that is neither running nor queued, with all its files",
                     "parameters": [id_parameter()],
-                    "responses": { "204": { "description": "Deleted" }, "400": bad_id.clone(), "404": not_found.clone(), "409": conflict.clone() }
+                    "security": [{}, { "token": [] }],
+                    "responses": { "204": { "description": "Deleted" }, "400": bad_id.clone(), "403": forbidden.clone(), "404": not_found.clone(), "409": conflict.clone() }
                 }
             },
             "/api/runs/{id}/metrics": { "get": {
@@ -132,16 +136,18 @@ pub fn openapi() -> Value {
             "/api/runs/{id}/stop": { "post": {
                 "summary": "Stop a run: a running run checkpoints, then reports `stopped`; a queued run leaves the queue",
                 "parameters": [id_parameter()],
+                "security": [{}, { "token": [] }],
                 "responses": {
                     "200": json_response("Stopped (it was queued)", run_ref()),
                     "202": json_response("Stopping (it checkpoints first)", run_ref()),
-                    "400": bad_id.clone(), "404": not_found.clone(), "409": conflict.clone()
+                    "400": bad_id.clone(), "403": forbidden.clone(), "404": not_found.clone(), "409": conflict.clone()
                 }
             }},
             "/api/runs/{id}/resume": { "post": {
                 "summary": "Queue a stopped, failed or interrupted run to continue from its last checkpoint",
                 "parameters": [id_parameter()],
-                "responses": { "200": json_response("Queued", run_ref()), "400": bad_id.clone(), "404": not_found.clone(), "409": conflict, "429": error_response("The queue is full"), "503": error_response("The server is shutting down") }
+                "security": [{}, { "token": [] }],
+                "responses": { "200": json_response("Queued", run_ref()), "400": bad_id.clone(), "403": forbidden.clone(), "404": not_found.clone(), "409": conflict, "429": error_response("The queue is full"), "503": error_response("The server is shutting down") }
             }},
             "/api/runs/{id}/weights": { "get": {
                 "summary": "The run's latest inference weights (weights.mdrl), the format the browser and the robot load",
@@ -165,8 +171,8 @@ pub fn openapi() -> Value {
                 "responses": { "200": { "description": "An event stream", "content": { "text/event-stream": { "schema": { "type": "string" } } } } }
             }},
             "/api/robot/connect": { "post": {
-                "summary": "Connect the robot (two serial ports and a depth source) and drive it with the weights of a finished run or a shipped model. Driving route: from off the loopback interface it needs `Authorization: Bearer TOKEN` (mdrl serve --robot-token).",
-                "security": [{}, { "robotToken": [] }],
+                "summary": "Connect the robot (two serial ports and a depth source) and drive it with the weights of a finished run or a shipped model. Driving route: from off the loopback interface it needs `Authorization: Bearer TOKEN` (mdrl serve --token).",
+                "security": [{}, { "token": [] }],
                 "requestBody": { "required": true, "content": { "application/json": { "schema": { "$ref": "#/components/schemas/RobotConnect" } } } },
                 "responses": {
                     "200": json_response("Connected and driving", robot_ref()),
@@ -182,7 +188,7 @@ pub fn openapi() -> Value {
             }},
             "/api/robot/policy": { "post": {
                 "summary": "Let other weights (a finished run or a shipped model, same algorithm and n) drive the connected robot from its next step. Driving route.",
-                "security": [{}, { "robotToken": [] }],
+                "security": [{}, { "token": [] }],
                 "requestBody": { "required": true, "content": { "application/json": { "schema": { "type": "object", "required": ["weights"], "properties": { "weights": { "type": "string" } }, "additionalProperties": false } } } },
                 "responses": {
                     "200": json_response("The new weights drive it", robot_ref()),
@@ -195,7 +201,7 @@ pub fn openapi() -> Value {
             }},
             "/api/robot/stop": { "post": {
                 "summary": "Speed 0 at once, then the run on the robot checkpoints and the ports are let go. Driving route.",
-                "security": [{}, { "robotToken": [] }],
+                "security": [{}, { "token": [] }],
                 "responses": {
                     "200": json_response("Stopped", robot_ref()),
                     "403": forbidden,
@@ -209,7 +215,7 @@ pub fn openapi() -> Value {
         },
         "components": {
         "securitySchemes": {
-            "robotToken": { "type": "http", "scheme": "bearer", "description": "The token of mdrl serve --robot-token; requests from 127.0.0.1 or ::1 need none" }
+            "token": { "type": "http", "scheme": "bearer", "description": "The token of mdrl serve --token; requests from 127.0.0.1 or ::1 need none" }
         },
         "schemas": {
             "RobotConnect": {

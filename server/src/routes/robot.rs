@@ -1,24 +1,19 @@
 //! The robot: `GET /api/robot`, `GET /api/robot/events`, and the driving routes
 //! `POST /api/robot/connect`, `POST /api/robot/policy` and `POST /api/robot/stop`.
 //!
-//! Driving routes move a real machine, so they answer only requests from the loopback
-//! interface (127.0.0.1, ::1), or requests that carry `Authorization: Bearer TOKEN` with the
-//! token `mdrl serve --robot-token` was started with. Anything else gets 403. A request whose
-//! peer address is unknown counts as off the loopback.
+//! Driving routes move a real machine; like every route that changes something they answer only
+//! this machine, or a request with the server's token ([`crate::auth::Operator`]).
 
 use std::convert::Infallible;
-use std::net::{IpAddr, SocketAddr};
 
 use axum::Json;
-use axum::extract::connect_info::ConnectInfo;
-use axum::extract::{FromRequestParts, State};
-use axum::http::request::Parts;
-use axum::http::{StatusCode, header};
+use axum::extract::State;
 use axum::response::sse::{Event, KeepAlive, Sse};
 use futures_util::stream::Stream;
 use mdrl_robot::control::{RobotPorts, parse_size};
 use serde::Deserialize;
 
+use crate::auth::Operator;
 use crate::error::{ApiError, ApiResult};
 use crate::json_body::{JsonText, parse};
 use crate::names::checked;
@@ -28,59 +23,6 @@ use crate::state::AppState;
 
 /// The depth frame size when a connect request names none (a Kinect's).
 pub const DEFAULT_DEPTH_SIZE: &str = "640x480";
-
-/// Proof that a request may drive the robot: it came from this machine, or it carries the
-/// token.
-pub struct Driver;
-
-fn is_loopback(ip: IpAddr) -> bool {
-    match ip {
-        IpAddr::V4(v4) => v4.is_loopback(),
-        IpAddr::V6(v6) => {
-            v6.is_loopback() || v6.to_ipv4_mapped().is_some_and(|v4| v4.is_loopback())
-        }
-    }
-}
-
-/// Compares without stopping at the first difference, so timing does not tell how much of a
-/// guess was right.
-fn same_secret(a: &[u8], b: &[u8]) -> bool {
-    a.len() == b.len() && a.iter().zip(b).fold(0u8, |acc, (x, y)| acc | (x ^ y)) == 0
-}
-
-impl FromRequestParts<AppState> for Driver {
-    type Rejection = ApiError;
-
-    async fn from_request_parts(parts: &mut Parts, state: &AppState) -> Result<Self, ApiError> {
-        let peer = parts
-            .extensions
-            .get::<ConnectInfo<SocketAddr>>()
-            .map(|info| info.0.ip());
-        if peer.is_some_and(is_loopback) {
-            return Ok(Self);
-        }
-        let Some(token) = state.robot.token() else {
-            return Err(ApiError::with_status(
-                StatusCode::FORBIDDEN,
-                "the robot can be driven from this machine only (start mdrl serve with --robot-token to allow others)",
-            ));
-        };
-        let sent = parts
-            .headers
-            .get(header::AUTHORIZATION)
-            .and_then(|v| v.to_str().ok())
-            .and_then(|v| v.strip_prefix("Bearer "))
-            .map(str::trim);
-        if sent.is_some_and(|sent| same_secret(sent.as_bytes(), token.as_bytes())) {
-            Ok(Self)
-        } else {
-            Err(ApiError::with_status(
-                StatusCode::FORBIDDEN,
-                "driving the robot from another machine needs Authorization: Bearer with the server's robot token",
-            ))
-        }
-    }
-}
 
 /// The robot's state now.
 pub async fn get(State(state): State<AppState>) -> Json<RobotState> {
@@ -195,7 +137,7 @@ impl ConnectRequest {
 
 /// Connects to the robot and starts driving it; 409 when one is connected.
 pub async fn connect(
-    _driver: Driver,
+    _operator: Operator,
     State(state): State<AppState>,
     JsonText(text): JsonText,
 ) -> ApiResult<Json<RobotState>> {
@@ -216,7 +158,7 @@ struct PolicyRequest {
 
 /// Lets other weights (a finished run or a shipped model) drive the connected robot.
 pub async fn policy(
-    _driver: Driver,
+    _operator: Operator,
     State(state): State<AppState>,
     JsonText(text): JsonText,
 ) -> ApiResult<Json<RobotState>> {
@@ -237,40 +179,13 @@ pub async fn policy(
 }
 
 /// Speed 0, a checkpoint, and the ports let go; 409 when no robot is connected.
-pub async fn stop(_driver: Driver, State(state): State<AppState>) -> ApiResult<Json<RobotState>> {
+pub async fn stop(
+    _operator: Operator,
+    State(state): State<AppState>,
+) -> ApiResult<Json<RobotState>> {
     let robot = state.robot.clone();
     let stopped = tokio::task::spawn_blocking(move || robot.stop())
         .await
         .map_err(ApiError::internal)??;
     Ok(Json(stopped))
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn loopback_in_every_spelling_and_nothing_else() {
-        for ip in ["127.0.0.1", "127.1.2.3", "::1", "::ffff:127.0.0.1"] {
-            assert!(is_loopback(ip.parse().unwrap()), "{ip}");
-        }
-        for ip in [
-            "10.0.0.1",
-            "192.168.1.5",
-            "0.0.0.0",
-            "::",
-            "fe80::1",
-            "::ffff:10.0.0.1",
-        ] {
-            assert!(!is_loopback(ip.parse().unwrap()), "{ip}");
-        }
-    }
-
-    #[test]
-    fn secrets_match_only_exactly() {
-        assert!(same_secret(b"s3cret", b"s3cret"));
-        assert!(!same_secret(b"s3cret", b"s3cre"));
-        assert!(!same_secret(b"s3cret", b"s3creT"));
-        assert!(!same_secret(b"", b"x"));
-    }
 }

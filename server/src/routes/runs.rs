@@ -8,6 +8,7 @@ use axum::response::{IntoResponse, Response};
 use mdrl_learn::RunConfig;
 use mdrl_sim::shipped;
 
+use crate::auth::Operator;
 use crate::error::{ApiError, ApiResult};
 use crate::json_body::JsonText;
 use crate::names::checked;
@@ -22,6 +23,7 @@ pub async fn list(State(state): State<AppState>) -> Json<Vec<RunSummary>> {
 /// Starts a run from a run config: the preset it names (`dqn-n8` if none) with the given
 /// fields over it. `201 Created` with the run and its `Location`.
 pub async fn create(
+    _operator: Operator,
     State(state): State<AppState>,
     JsonText(text): JsonText,
 ) -> ApiResult<Response> {
@@ -64,7 +66,11 @@ pub async fn get(
 
 /// Stops a running run with a checkpoint (`202`: the run reports `stopped` once saved) or
 /// takes a queued one off the queue (`200`).
-pub async fn stop(State(state): State<AppState>, Path(id): Path<String>) -> ApiResult<Response> {
+pub async fn stop(
+    _operator: Operator,
+    State(state): State<AppState>,
+    Path(id): Path<String>,
+) -> ApiResult<Response> {
     let run = state.runner.stop(checked("id", &id)?)?;
     let code = if run.status == crate::run_status::RunStatus::Stopped {
         StatusCode::OK
@@ -76,6 +82,7 @@ pub async fn stop(State(state): State<AppState>, Path(id): Path<String>) -> ApiR
 
 /// Queues a stopped, failed or interrupted run to continue from its last checkpoint.
 pub async fn resume(
+    _operator: Operator,
     State(state): State<AppState>,
     Path(id): Path<String>,
 ) -> ApiResult<Json<RunSummary>> {
@@ -89,6 +96,7 @@ pub async fn resume(
 
 /// Deletes a run that is neither running nor queued. `204`.
 pub async fn delete(
+    _operator: Operator,
     State(state): State<AppState>,
     Path(id): Path<String>,
 ) -> ApiResult<StatusCode> {
