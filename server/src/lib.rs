@@ -13,6 +13,7 @@ pub mod auth;
 pub mod error;
 pub mod events;
 pub mod json_body;
+pub mod listen;
 pub mod names;
 pub mod robot_bridge;
 pub mod routes;
@@ -155,15 +156,14 @@ pub async fn serve(options: ServeOptions) -> std::io::Result<()> {
             connected.run.as_deref().unwrap_or("?")
         );
     }
-    // The peer's address reaches the handlers: driving the robot depends on it.
-    let service = app(state).into_make_service_with_connect_info::<SocketAddr>();
-    axum::serve(listener, service)
-        .with_graceful_shutdown(async move {
-            shutdown_signal().await;
-            tracing::info!("shutting down: stopping the robot, checkpointing running runs");
-            trigger.fire();
-        })
-        .await?;
+    // Bounded connections and header deadlines; the peer's address reaches the handlers,
+    // which the guard of the changing routes reads (`listen`).
+    listen::serve(listener, app(state), async move {
+        shutdown_signal().await;
+        tracing::info!("shutting down: stopping the robot, checkpointing running runs");
+        trigger.fire();
+    })
+    .await?;
     tokio::task::spawn_blocking(move || {
         robot.join();
         runner.join();
