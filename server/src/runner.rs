@@ -447,6 +447,35 @@ fn checkpoint_step(store: &RunStore, id: &str, status_step: u64) -> u64 {
         .map_or(status_step, |header| header.trained_steps.max(status_step))
 }
 
+/// The longest pause between two tries of a failed write.
+const WRITE_RETRY_MAX: Duration = Duration::from_secs(30);
+
+/// Retries the job's unwritten records and save, waiting longer each time (from 0.1 s up to
+/// [`WRITE_RETRY_MAX`]), until they are written: `Ok`. A stop or shutdown asked meanwhile ends
+/// the wait with the run's end, after one last try to save (which fails the run if it cannot).
+fn wait_for_writes<B: mdrl_core::Body>(
+    job: &mut Job<B>,
+    stop: &AtomicU8,
+) -> Result<(), Result<(Ended, u64), JobError>> {
+    let mut pause = Duration::from_millis(100);
+    loop {
+        let ended = match stop.load(Ordering::SeqCst) {
+            STOP_REQUESTED => Some(Ended::Stopped),
+            SHUTTING_DOWN => Some(Ended::ShutDown),
+            _ => None,
+        };
+        if let Some(ended) = ended {
+            let saved = job.flush().and_then(|()| job.save());
+            return Err(saved.map(|()| (ended, job.steps())));
+        }
+        std::thread::sleep(pause);
+        if job.flush().is_ok() {
+            return Ok(());
+        }
+        pause = (pause * 2).min(WRITE_RETRY_MAX);
+    }
+}
+
 /// The body of a training thread: train, then record how it ended and free the slot.
 fn run_thread(inner: Arc<Inner>, id: String, stop: Arc<AtomicU8>) {
     let outcome =
@@ -516,7 +545,22 @@ fn train(inner: &Inner, id: &str, stop: &AtomicU8) -> Result<(Ended, u64), JobEr
             }
             _ => {}
         }
-        let report = job.step(started.elapsed().as_secs_f64())?;
+        let report = match job.step(started.elapsed().as_secs_f64()) {
+            Ok(report) => report,
+            Err(JobError::Io { doing, error }) => {
+                // A write failed (a full disk, no descriptors left): the job kept what it could
+                // not write; pause until it can, instead of failing a run that can go on.
+                tracing::warn!("run {id}: {doing}: {error}; pausing until it can be written");
+                match wait_for_writes(&mut job, stop) {
+                    Ok(()) => {
+                        tracing::info!("run {id}: written; going on");
+                        continue;
+                    }
+                    Err(stopping) => return stopping,
+                }
+            }
+            Err(e) => return Err(e),
+        };
         if report.record.is_some() {
             last_record = report.record.clone();
             inner.update(id, job.steps(), report.record);

@@ -263,3 +263,69 @@ async fn a_slow_follower_is_told_it_lagged_and_the_stream_goes_on() {
         "the stream went on to the end"
     );
 }
+
+#[tokio::test]
+async fn a_run_whose_checkpoint_cannot_be_written_pauses_and_goes_on_when_it_can() {
+    let data = TempDir::new("write-fails");
+    let app = TestApp::new(&data.0, 1);
+    // A long run holds the only slot, so the next one waits in the queue.
+    let (_, first) = app.post_json("/api/runs", &short_run(10_000_000)).await;
+    let first = first["id"].as_str().unwrap().to_string();
+    let (status, second) = app.post_json("/api/runs", &short_run(120)).await;
+    assert_eq!(status, StatusCode::CREATED);
+    let second = second["id"].as_str().unwrap().to_string();
+    assert_eq!(second_status(&app, &second).await, "queued");
+    // Its checkpoint cannot be written: a directory stands where the file goes.
+    let run_dir = data.0.join("runs").join(&second);
+    let blocked = run_dir.join("checkpoint.bin");
+    std::fs::create_dir(&blocked).unwrap();
+    let (status, _) = app.post(&format!("/api/runs/{first}/stop")).await;
+    assert!(status.is_success());
+
+    // It trains to its first checkpoint (step 40), writes that window's metrics, fails to save,
+    // and waits there: running, not failed, and no further window written.
+    let metric_steps = || {
+        std::fs::read_to_string(run_dir.join("metrics.jsonl"))
+            .unwrap_or_default()
+            .lines()
+            .filter_map(|l| serde_json::from_str::<Value>(l).ok()?["step"].as_u64())
+            .collect::<Vec<u64>>()
+    };
+    poll(|| async { (metric_steps() == [40]).then_some(()) }).await;
+    assert_eq!(second_status(&app, &second).await, "running");
+    let (_, run) = app.get(&format!("/api/runs/{second}")).await;
+    assert!(run["error"].is_null(), "{run}");
+    // 80 more steps take a fraction of a second when nothing holds the run.
+    tokio::time::sleep(std::time::Duration::from_millis(1500)).await;
+    assert_eq!(metric_steps(), [40], "paused at the failed save");
+
+    // Then the file can be written again: it saves, goes on and finishes, each window once.
+    std::fs::remove_dir(&blocked).unwrap();
+    let events = app
+        .follow(&second, |n, v| status_is(n, v, "finished"))
+        .await;
+    assert_eq!(events.last().unwrap().1["step"], 120);
+    assert_eq!(metric_steps(), [40, 80, 120]);
+    assert!(blocked.is_file(), "the checkpoint was written");
+}
+
+async fn second_status(app: &TestApp, id: &str) -> String {
+    let (_, run) = app.get(&format!("/api/runs/{id}")).await;
+    run["status"].as_str().unwrap().to_string()
+}
+
+/// Asks `check` until it gives something, for at most 60 s.
+async fn poll<T, F, Fut>(check: F) -> T
+where
+    F: Fn() -> Fut,
+    Fut: std::future::Future<Output = Option<T>>,
+{
+    let deadline = std::time::Instant::now() + std::time::Duration::from_secs(60);
+    loop {
+        if let Some(found) = check().await {
+            return found;
+        }
+        assert!(std::time::Instant::now() < deadline, "gave up waiting");
+        tokio::time::sleep(std::time::Duration::from_millis(20)).await;
+    }
+}

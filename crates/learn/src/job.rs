@@ -59,6 +59,10 @@ fn io(doing: impl Into<String>) -> impl FnOnce(std::io::Error) -> JobError {
 pub struct Job<B: Body> {
     trainer: Trainer<B>,
     dir: RunDir,
+    /// Metrics records not yet in the metrics file (its last append failed).
+    pending: Vec<crate::MetricRecord>,
+    /// A save that is due and has not succeeded yet.
+    save_due: bool,
 }
 
 impl<B: Body> Job<B> {
@@ -72,7 +76,12 @@ impl<B: Body> Job<B> {
         dir.write(files::CONFIG, &text)
             .map_err(io(format!("writing {}", files::CONFIG)))?;
         let trainer = Trainer::new(config, body, device).map_err(JobError::Train)?;
-        Ok(Self { trainer, dir })
+        Ok(Self {
+            trainer,
+            dir,
+            pending: Vec::new(),
+            save_due: false,
+        })
     }
 
     /// The run at `path`, continued from its checkpoint, or started over when it never
@@ -96,7 +105,12 @@ impl<B: Body> Job<B> {
         };
         dir.truncate_metrics_after(trainer.steps())
             .map_err(io(format!("trimming {}", files::METRICS)))?;
-        Ok(Self { trainer, dir })
+        Ok(Self {
+            trainer,
+            dir,
+            pending: Vec::new(),
+            save_due: false,
+        })
     }
 
     /// The saved config of the run at `path`.
@@ -128,12 +142,15 @@ impl<B: Body> Job<B> {
     /// One step of the paper's loop; its metrics record, if it closed a window, is appended
     /// to the metrics file, and every `checkpoint_every` steps and at the last step the run
     /// is saved.
+    ///
+    /// A failed write leaves the job whole: the records and the save it could not write wait,
+    /// and [`Job::flush`] writes them (a caller retries it, and steps on only once it succeeds;
+    /// `step` itself flushes first and refuses to step while it cannot).
     pub fn step(&mut self, now_s: f64) -> Result<StepReport, JobError> {
+        self.flush()?;
         let report = self.trainer.step(now_s).map_err(JobError::Body)?;
         if let Some(record) = &report.record {
-            self.dir
-                .append_metrics(std::slice::from_ref(record))
-                .map_err(io(format!("appending to {}", files::METRICS)))?;
+            self.pending.push(record.clone());
         }
         if self
             .trainer
@@ -143,9 +160,31 @@ impl<B: Body> Job<B> {
             // rewrite the checkpoint every step.
             || self.trainer.steps() == self.trainer.config().steps
         {
-            self.save()?;
+            self.save_due = true;
         }
+        self.flush()?;
         Ok(report)
+    }
+
+    /// Writes what earlier writes failed to: waiting metrics records, then a due save. Ok when
+    /// nothing waits any more.
+    pub fn flush(&mut self) -> Result<(), JobError> {
+        if !self.pending.is_empty() {
+            self.dir
+                .append_metrics(&self.pending)
+                .map_err(io(format!("appending to {}", files::METRICS)))?;
+            self.pending.clear();
+        }
+        if self.save_due {
+            self.save()?;
+            self.save_due = false;
+        }
+        Ok(())
+    }
+
+    /// Whether records or a save wait for [`Job::flush`].
+    pub fn has_unwritten(&self) -> bool {
+        !self.pending.is_empty() || self.save_due
     }
 
     /// Saves the checkpoint, then the inference weights and their safetensors export, each

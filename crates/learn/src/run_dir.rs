@@ -125,8 +125,16 @@ impl RunDir {
             .create(true)
             .append(true)
             .open(self.file(files::METRICS))?;
-        file.write_all(text.as_bytes())?;
-        file.sync_data()
+        // All or nothing, so that a caller may append the same records again after a failure
+        // without a torn or repeated line: a write or sync that fails is cut back off.
+        let before = file.metadata()?.len();
+        let written = file
+            .write_all(text.as_bytes())
+            .and_then(|()| file.sync_data());
+        if written.is_err() {
+            let _ = file.set_len(before);
+        }
+        written
     }
 
     /// Every metrics record, in order. A last line cut short by a crash is skipped.
