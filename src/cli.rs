@@ -55,7 +55,7 @@ pub struct RobotArgs {
     #[arg(long, value_name = "SOURCE")]
     pub depth: String,
     /// Size of the depth frames, WIDTHxHEIGHT pixels.
-    #[arg(long, default_value = "640x480", value_name = "WxH",
+    #[arg(long, default_value = "640x480", value_name = "WxH", allow_hyphen_values = true,
           value_parser = crate::commands::robot::parse_size)]
     pub depth_size: (usize, usize),
     /// Weights to start from (`weights.mdrl` of a run trained in simulation).
@@ -148,7 +148,7 @@ pub struct ServeArgs {
     #[arg(long, value_name = "SOURCE", requires = "robot_kobuki")]
     pub robot_depth: Option<String>,
     /// Size of the robot's depth frames, WIDTHxHEIGHT pixels.
-    #[arg(long, default_value = "640x480", value_name = "WxH",
+    #[arg(long, default_value = "640x480", value_name = "WxH", allow_hyphen_values = true,
           value_parser = crate::commands::robot::parse_size)]
     pub robot_depth_size: (usize, usize),
     /// What drives the robot: a finished run's id (in DATA/runs/) or a shipped model's name.

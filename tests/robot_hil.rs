@@ -446,3 +446,47 @@ fn sigterm_stops_the_base_and_saves_before_letting_go_of_the_port() {
     );
     assert!(t(last) <= t(&stopped) + 0.5);
 }
+
+#[test]
+fn a_depth_stream_of_another_size_is_blamed_on_the_depth_flag() {
+    // The emulator streams 80 × 60 frames; read as 640 × 480 no whole frame arrives in time.
+    let args: Vec<String> = ["emulate", "--world", "simple"].map(String::from).to_vec();
+    let emulator = Process::spawn(&args);
+    let ready = emulator.wait("ready", event("ready"));
+    let data = TempDir::new("hil-depth-size");
+    let s = |v: &Value| v.as_str().unwrap().to_string();
+    let args = vec![
+        "robot".to_string(),
+        "--kobuki".into(),
+        s(&ready["kobuki"]),
+        "--ranges".into(),
+        s(&ready["ranges"]),
+        "--depth".into(),
+        s(&ready["depth"]),
+        "--depth-size".into(),
+        "640x480".into(),
+        "--weights".into(),
+        weights().display().to_string(),
+        "--data".into(),
+        data.0.display().to_string(),
+        "--steps".into(),
+        "5".into(),
+    ];
+    let mut robot = Process::spawn(&args);
+    let status = robot.wait_exit();
+    assert_eq!(status.code(), Some(2));
+    // The pipe's reader thread may still be taking the last line in.
+    let deadline = Instant::now() + DEADLINE;
+    let stderr = loop {
+        let stderr = robot.stderr.lock().unwrap().clone();
+        if stderr.contains("error:") || Instant::now() >= deadline {
+            break stderr;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(10));
+    };
+    let line = stderr.lines().last().unwrap_or_default();
+    assert!(
+        line.starts_with("error: --depth:") && line.contains("depth"),
+        "{stderr}"
+    );
+}

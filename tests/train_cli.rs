@@ -397,3 +397,28 @@ fn eval_can_drive_weights_with_another_action_choice_and_says_so() {
             .contains("--bumper-shield")
     );
 }
+
+#[test]
+fn a_negative_depth_size_is_refused_naming_the_flag_not_taken_for_another_flag() {
+    let weights =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("web/models/dqn-n8-simple.mdrl");
+    let line = refused(&[
+        "robot",
+        "--depth-size",
+        "-80x60",
+        "--kobuki",
+        "/nonexistent-kobuki",
+        "--ranges",
+        "/nonexistent-ranges",
+        "--depth",
+        "tcp:127.0.0.1:9",
+        "--weights",
+        weights.to_str().unwrap(),
+    ]);
+    assert!(
+        line.contains("--depth-size") && line.contains("WIDTHxHEIGHT"),
+        "{line}"
+    );
+    let line = refused(&["serve", "--robot-depth-size", "-80x60"]);
+    assert!(line.contains("--robot-depth-size"), "{line}");
+}

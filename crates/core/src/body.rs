@@ -53,6 +53,18 @@ pub enum BodyErrorKind {
     Halted,
 }
 
+/// Which part of a body a [`BodyError`] came from, where the body knows: a robot's error names
+/// the link to check (and the command line the flag that set it up).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum BodyPart {
+    /// The depth camera or its stream.
+    Depth,
+    /// The base: motors, odometry, bumpers (the Kobuki).
+    Base,
+    /// The range sensors (the IR board).
+    Ranges,
+}
+
 /// A body could not sense or drive.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct BodyError {
@@ -60,6 +72,8 @@ pub struct BodyError {
     pub kind: BodyErrorKind,
     /// What went wrong, for a person to read.
     pub message: String,
+    /// The part it came from, if the body knows.
+    pub part: Option<BodyPart>,
 }
 
 impl BodyError {
@@ -68,7 +82,14 @@ impl BodyError {
         Self {
             kind,
             message: message.into(),
+            part: None,
         }
+    }
+
+    /// The same error, from `part`.
+    pub fn from_part(mut self, part: BodyPart) -> Self {
+        self.part = Some(part);
+        self
     }
 }
 

@@ -25,7 +25,7 @@ pub mod sensors;
 
 pub use action::{Action, ContinuousAction, DiscreteAction};
 pub use baseline::{BaselineAgent, BaselinePolicy};
-pub use body::{Body, BodyError, BodyErrorKind, DriveOutcome};
+pub use body::{Body, BodyError, BodyErrorKind, BodyPart, DriveOutcome};
 pub use config::{
     ActionConfig, CameraConfig, ConfigError, FusionConfig, MAX_REPLAY_CAPACITY,
     MAX_TURN_HOLD_STEPS, MemoryConfig, RangeSensorConfig, RewardConfig, RobotConfig,

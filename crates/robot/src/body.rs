@@ -25,7 +25,9 @@ use std::sync::{Arc, Condvar, Mutex, MutexGuard};
 use std::thread::{self, JoinHandle};
 use std::time::{Duration, Instant};
 
-use mdrl_core::{Body, BodyError, BodyErrorKind, DriveOutcome, FRAME_LEN, Pose, RawSensors, Twist};
+use mdrl_core::{
+    Body, BodyError, BodyErrorKind, BodyPart, DriveOutcome, FRAME_LEN, Pose, RawSensors, Twist,
+};
 
 use crate::depth_source::DepthSource;
 use crate::ir::host::IrHost;
@@ -244,7 +246,12 @@ impl KobukiBody {
                         _ => "IR line from the Arduino",
                     }
                 ),
-            )),
+            )
+            .from_part(if kobuki {
+                BodyPart::Ranges
+            } else {
+                BodyPart::Base
+            })),
         }
     }
 
@@ -331,13 +338,15 @@ impl Body for KobukiBody {
                 return Err(BodyError::new(
                     BodyErrorKind::Timeout,
                     format!("no feedback from the Kobuki for over {timeout:?}"),
-                ));
+                )
+                .from_part(BodyPart::Base));
             }
             if stale(state.ir.age(now)) {
                 return Err(BodyError::new(
                     BodyErrorKind::Timeout,
                     format!("no IR line from the Arduino for over {timeout:?}"),
-                ));
+                )
+                .from_part(BodyPart::Ranges));
             }
             let ranges = state.ir.ranges().expect("waited for a line");
             let core = state.host.core().expect("waited for feedback");
@@ -357,13 +366,14 @@ impl Body for KobukiBody {
                 crate::DepthError::Io(_) | crate::DepthError::EndOfStream => BodyErrorKind::Io,
                 _ => BodyErrorKind::Protocol,
             };
-            BodyError::new(kind, e.to_string())
+            BodyError::new(kind, e.to_string()).from_part(BodyPart::Depth)
         })?;
         if depth.len() != FRAME_LEN {
             return Err(BodyError::new(
                 BodyErrorKind::Protocol,
                 format!("a depth frame of {} values, not {FRAME_LEN}", depth.len()),
-            ));
+            )
+            .from_part(BodyPart::Depth));
         }
         Ok(RawSensors {
             depth,

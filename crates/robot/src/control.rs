@@ -14,10 +14,10 @@ use std::net::TcpStream;
 use std::path::Path;
 use std::time::{Duration, Instant};
 
-use mdrl_core::ConfigError;
+use mdrl_core::{BodyPart, ConfigError};
 use mdrl_learn::run_dir::RunDir;
 use mdrl_learn::run_name::run_name;
-use mdrl_learn::{Algorithm, Job, JobError, Policy, RunConfig, StepReport};
+use mdrl_learn::{Algorithm, Job, JobError, Policy, RunConfig, StepReport, TrainError};
 
 use crate::battery::{BatteryEvent, BatteryGuard, BatteryPolicy};
 use crate::body::{KobukiBody, KobukiBodyConfig, StopHandle};
@@ -170,6 +170,33 @@ fn run_error(field: &'static str) -> impl Fn(&dyn core::fmt::Display) -> RunErro
     }
 }
 
+/// A job's error, about the link a body error came from (the first sensing happens when a job
+/// starts), else about `field`.
+fn job_error(field: &'static str) -> impl Fn(&JobError) -> RunError {
+    move |e| {
+        let body = match e {
+            JobError::Body(b) | JobError::Train(TrainError::Body(b)) => Some(b),
+            JobError::Checkpoint(mdrl_learn::CheckpointError::Train(TrainError::Body(b))) => {
+                Some(b)
+            }
+            _ => None,
+        };
+        RunError {
+            field: body.and_then(|b| b.part).map_or(field, part_field),
+            message: e.to_string(),
+        }
+    }
+}
+
+/// The flag (and connect request field) that names `part`'s link.
+pub fn part_field(part: BodyPart) -> &'static str {
+    match part {
+        BodyPart::Depth => "depth",
+        BodyPart::Base => "kobuki",
+        BodyPart::Ranges => "ranges",
+    }
+}
+
 /// The run config of a new run on the robot from `policy` (the paper's robot learns for ever;
 /// a caller bounds its own process).
 pub fn robot_run_config(policy: &Policy, options: &RobotRunOptions) -> Result<RunConfig, RunError> {
@@ -203,7 +230,7 @@ pub fn start_job(
 ) -> Result<Job<KobukiBody>, RunError> {
     let config = robot_run_config(policy, options)?;
     let path = data_dir.join("robot").join(run_name(&config, ROBOT_WORLD));
-    let mut job = Job::create(&path, config, body).map_err(|e| run_error("data")(&e))?;
+    let mut job = Job::create(&path, config, body).map_err(|e| job_error("data")(&e))?;
     job.trainer_mut()
         .agent_mut()
         .load_policy(policy)
@@ -230,7 +257,7 @@ pub fn resume_job(path: &Path, body: KobukiBody) -> Result<Job<KobukiBody>, RunE
         body.take()
             .ok_or_else(|| JobError::Config(ConfigError::new("body", "made once")))
     })
-    .map_err(|e| bad(&e))
+    .map_err(|e| job_error("resume")(&e))
 }
 
 /// What the owner of a [`ControlLoop`] sees and decides. Every method but
