@@ -35,9 +35,10 @@ pub enum Task {
 }
 
 impl Task {
-    /// Every task of a sweep: the runs seed by seed (every config's first seed, then every
-    /// config's second, so that a sweep stopped part way compares its configs on equal
-    /// footing), then the baselines.
+    /// Every task of a sweep: the baselines first (minutes of simulation in all, and every
+    /// table compares against them, so a sweep stopped after its first runs already has them),
+    /// then the runs seed by seed (every config's first seed, then every config's second, so
+    /// that a sweep stopped part way compares its configs on equal footing).
     pub fn all(spec: &SweepSpec) -> Vec<Task> {
         let configs = spec.configs.len();
         let runs = spec
@@ -49,7 +50,7 @@ impl Task {
                 .iter()
                 .map(move |&seed| Task::Baseline { policy, seed })
         });
-        runs.chain(baselines).collect()
+        baselines.chain(runs).collect()
     }
 
     /// What the task is, for the log.
