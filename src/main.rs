@@ -1,4 +1,5 @@
 //! `mdrl`: the one command line of the project. Each verb lives in `commands/`.
+#![forbid(unsafe_code)]
 
 mod cli;
 mod commands;

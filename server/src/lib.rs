@@ -6,6 +6,7 @@
 //! store, connects the robot when asked to ([`robot_bridge`]), and shuts down gracefully on
 //! Ctrl-C or SIGTERM: the robot gets speed 0 first, then every running run checkpoints.
 #![warn(missing_docs)]
+#![forbid(unsafe_code)]
 #![recursion_limit = "256"]
 
 pub mod app;

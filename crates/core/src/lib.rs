@@ -7,6 +7,7 @@
 //! `Body::sense` → [`fuse`] → [`FrameStack`] → act → `Body::drive` → [`reward()`]. Nothing here
 //! knows burn, files, threads or clocks, so the crate builds unchanged for `wasm32`.
 #![warn(missing_docs)]
+#![forbid(unsafe_code)]
 
 pub mod action;
 pub mod baseline;

@@ -60,7 +60,7 @@ impl DdpgConfig {
                 ));
             }
         }
-        unit_interval("gamma", self.gamma)?;
+        crate::dqn::discount("gamma", self.gamma)?;
         unit_interval("tau", self.tau)?;
         if !(self.noise_sigma.is_finite() && self.noise_sigma >= 0.0) {
             return Err(ConfigError::new(

@@ -76,7 +76,7 @@ impl DqnConfig {
                 format!("must be positive, got {}", self.learning_rate),
             ));
         }
-        unit_interval("gamma", self.gamma)?;
+        discount("gamma", self.gamma)?;
         unit_interval("tau", self.tau)?;
         unit_interval("epsilon_start", self.epsilon_start)?;
         unit_interval("epsilon_end", self.epsilon_end)?;
@@ -97,6 +97,21 @@ impl DqnConfig {
             self.epsilon_anneal_steps,
             step,
         )
+    }
+}
+
+/// A discount γ in [0, 1). The paper's task never ends (learning never resets the robot), so
+/// with γ = 1 the returns have no bound and Q grows without limit.
+pub(crate) fn discount(field: &str, value: f32) -> Result<(), ConfigError> {
+    if (0.0..1.0).contains(&value) {
+        Ok(())
+    } else {
+        Err(ConfigError::new(
+            field,
+            format!(
+                "must be within [0, 1) (a task that never ends has unbounded returns at 1), got {value}"
+            ),
+        ))
     }
 }
 

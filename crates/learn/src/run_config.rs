@@ -526,6 +526,13 @@ mod tests {
             field(r#"{"memory": {"stack_frames": 17}}"#),
             "memory.stack_frames"
         );
+        // A task that never ends has unbounded returns at γ = 1.
+        assert_eq!(field(r#"{"dqn": {"gamma": 1.0}}"#), "dqn.gamma");
+        assert_eq!(
+            field(r#"{"preset": "ddpg", "ddpg": {"gamma": 1.0}}"#),
+            "ddpg.gamma"
+        );
+        assert!(RunConfig::from_json(r#"{"dqn": {"gamma": 0.999}}"#).is_ok());
         // The shield reads contacts from bumper bands, which the paper's fusion lacks.
         assert_eq!(
             field(r#"{"actions": {"bumper_shield": true}}"#),

@@ -23,6 +23,7 @@
 //! - [`emulator`]: the Kobuki and the Arduino seen from the device side, for tests and for
 //!   running the driver against the simulator.
 #![warn(missing_docs)]
+#![forbid(unsafe_code)]
 
 pub mod battery;
 pub mod body;

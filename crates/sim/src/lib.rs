@@ -8,6 +8,7 @@
 //! give the same frames bit for bit, natively and in wasm: all trigonometry comes from `libm`
 //! and all randomness from [`mdrl_core::Rng`].
 #![warn(missing_docs)]
+#![forbid(unsafe_code)]
 
 pub mod bumpers;
 pub mod coverage;

@@ -375,8 +375,20 @@ impl<'a> Matrix<'a> {
         row_stride: usize,
         col_stride: usize,
     ) -> Self {
-        let last = (rows - 1) * row_stride + (cols - 1) * col_stride;
-        assert!(last < data.len(), "the view stays inside its data");
+        // Checked: the unsafe product below trusts these bounds, so no overflow may wrap them.
+        assert!(rows > 0 && cols > 0, "a view has at least one element");
+        let last = (rows - 1)
+            .checked_mul(row_stride)
+            .zip((cols - 1).checked_mul(col_stride))
+            .and_then(|(r, c)| r.checked_add(c));
+        assert!(
+            last.is_some_and(|last| last < data.len()),
+            "the view stays inside its data"
+        );
+        assert!(
+            isize::try_from(row_stride).is_ok() && isize::try_from(col_stride).is_ok(),
+            "strides fit the product's isize"
+        );
         Self {
             data,
             rows,
