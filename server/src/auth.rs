@@ -42,10 +42,35 @@ pub fn bearer(value: &str) -> Option<&str> {
         .then(|| credentials.trim())
 }
 
+/// Whether a request's `Origin`, if it sends one, is the server it was sent to. Browsers send
+/// `Origin` with every cross-origin POST or DELETE, so a page of another site open in the user's
+/// browser cannot stop, resume or delete runs on a server at `localhost` (the loopback check alone
+/// would let it through: the browser is on this machine). Tools like curl send none.
+pub fn same_origin(headers: &axum::http::HeaderMap) -> bool {
+    let Some(origin) = headers.get(header::ORIGIN) else {
+        return true;
+    };
+    let (Ok(origin), Some(host)) = (
+        origin.to_str(),
+        headers.get(header::HOST).and_then(|h| h.to_str().ok()),
+    ) else {
+        return false;
+    };
+    origin.split_once("://").is_some_and(|(scheme, authority)| {
+        matches!(scheme, "http" | "https") && authority.eq_ignore_ascii_case(host)
+    })
+}
+
 impl FromRequestParts<AppState> for Operator {
     type Rejection = ApiError;
 
     async fn from_request_parts(parts: &mut Parts, state: &AppState) -> Result<Self, ApiError> {
+        if !same_origin(&parts.headers) {
+            return Err(ApiError::with_status(
+                StatusCode::FORBIDDEN,
+                "a cross-site request: this route changes things, and a page of another origin may not use it",
+            ));
+        }
         let peer = parts
             .extensions
             .get::<ConnectInfo<SocketAddr>>()
@@ -102,6 +127,27 @@ mod tests {
         assert!(!same_secret(b"s3cret", b"s3cre"));
         assert!(!same_secret(b"s3cret", b"s3creT"));
         assert!(!same_secret(b"", b"x"));
+    }
+
+    #[test]
+    fn only_a_page_of_the_servers_own_origin_passes() {
+        let headers = |origin: Option<&str>, host: Option<&str>| {
+            let mut h = axum::http::HeaderMap::new();
+            if let Some(o) = origin {
+                h.insert(header::ORIGIN, o.parse().unwrap());
+            }
+            if let Some(v) = host {
+                h.insert(header::HOST, v.parse().unwrap());
+            }
+            h
+        };
+        let host = Some("127.0.0.1:8080");
+        assert!(same_origin(&headers(None, host)), "curl sends no Origin");
+        assert!(same_origin(&headers(Some("http://127.0.0.1:8080"), host)));
+        assert!(!same_origin(&headers(Some("http://evil.example"), host)));
+        assert!(!same_origin(&headers(Some("http://127.0.0.1:9999"), host)));
+        assert!(!same_origin(&headers(Some("null"), host)));
+        assert!(!same_origin(&headers(Some("http://127.0.0.1:8080"), None)));
     }
 
     #[test]

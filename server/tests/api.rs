@@ -442,6 +442,28 @@ async fn changing_runs_from_another_machine_needs_the_token_and_reading_does_not
             );
         }
     }
+    // A page of another site in the user's browser, on this machine: refused by its Origin.
+    for (method, uri, body) in &changing {
+        let mut request = Request::builder()
+            .method(*method)
+            .uri(uri.as_str())
+            .header(header::HOST, "127.0.0.1:8080")
+            .header(header::ORIGIN, "http://evil.example");
+        if body.is_some() {
+            request = request.header(header::CONTENT_TYPE, "application/json");
+        }
+        let request = request
+            .body(Body::from(body.unwrap_or("").to_string()))
+            .unwrap();
+        let (status, bytes, _) = open.send(request).await;
+        assert_eq!(status, StatusCode::FORBIDDEN, "{method} {uri} cross-site");
+        assert!(String::from_utf8_lossy(&bytes).contains("cross-site"));
+    }
+    let (_, still) = open.get(&format!("/api/runs/{id}")).await;
+    assert_ne!(
+        still["status"], "stopped",
+        "the cross-site stop did nothing"
+    );
     // Reading is open.
     for uri in [
         "/api/runs".to_string(),
