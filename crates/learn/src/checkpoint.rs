@@ -146,6 +146,19 @@ impl<B: Body> Trainer<B> {
             .map_err(|e| CheckpointError::Train(TrainError::Body(e)))?;
         trainer.replay = Replay::from_bytes(c.get("replay").map_err(format_error)?)
             .map_err(CheckpointError::Format)?;
+        let memory = &trainer.config.memory;
+        if (trainer.replay.capacity(), trainer.replay.stack_frames())
+            != (memory.replay_capacity, memory.stack_frames)
+        {
+            // Sampling stacks of another depth would fail at the first learning step.
+            return Err(CheckpointError::Format(format!(
+                "its replay holds {} transitions of {}-frame states, its config says {} of {}",
+                trainer.replay.capacity(),
+                trainer.replay.stack_frames(),
+                memory.replay_capacity,
+                memory.stack_frames
+            )));
+        }
         let n = trainer.config.memory.stack_frames;
         let frames = c.get("frame_stack").map_err(format_error)?;
         if frames.len() != n * FRAME_LEN {

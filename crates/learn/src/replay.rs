@@ -269,19 +269,29 @@ impl Replay {
                 .ok_or("replay: truncated header")?;
             Ok(u64::from_le_bytes(b.try_into().expect("8 bytes")))
         };
-        let (capacity, stack, frames_pushed) = (word(0)? as usize, word(1)? as usize, word(2)?);
-        let mut replay = Self::new(capacity, stack).map_err(|e| format!("replay: {e}"))?;
-        let first_frame = frames_pushed.saturating_sub(replay.ring());
-        let frames = (frames_pushed - first_frame) as usize;
+        let (capacity, stack, frames_pushed) = (word(0)?, word(1)?, word(2)?);
+        // Everything is checked against the file's length before anything is allocated: the
+        // header is the file's to claim, and a damaged one must not ask for terabytes.
+        if capacity > mdrl_core::MAX_REPLAY_CAPACITY as u64 || stack > MAX_STACK_FRAMES as u64 {
+            return Err(format!(
+                "replay: a capacity of {capacity} with stacks of {stack} is beyond every config"
+            ));
+        }
+        let (capacity, stack) = (capacity as usize, stack as usize);
+        let ring = (capacity + stack) as u64;
+        let first_frame = frames_pushed.saturating_sub(ring);
+        let frames = frames_pushed - first_frame; // at most the ring
         let transitions = frames_pushed.saturating_sub(1);
         let oldest = transitions.saturating_sub(capacity as u64);
-        let expected = 24 + frames * FRAME_LEN + (transitions - oldest) as usize * 12;
-        if bytes.len() != expected {
+        let expected = 24 + frames * FRAME_LEN as u64 + (transitions - oldest) * 12;
+        if bytes.len() as u64 != expected {
             return Err(format!(
                 "replay: {} bytes where {expected} were expected",
                 bytes.len()
             ));
         }
+        let frames = frames as usize;
+        let mut replay = Self::new(capacity, stack).map_err(|e| format!("replay: {e}"))?;
         let mut at = 24;
         replay.frames_pushed = first_frame;
         for _ in 0..frames {
@@ -352,6 +362,23 @@ mod tests {
                 }
             }
         }
+    }
+
+    #[test]
+    fn a_header_that_claims_more_than_any_config_is_refused_before_allocating() {
+        let header = |capacity: u64, stack: u64, pushed: u64| {
+            [capacity, stack, pushed]
+                .iter()
+                .flat_map(|w| w.to_le_bytes())
+                .collect::<Vec<u8>>()
+        };
+        let error = Replay::from_bytes(&header(1 << 40, 8, 3)).unwrap_err();
+        assert!(error.contains("beyond every config"), "{error}");
+        assert!(Replay::from_bytes(&header(10, 99, 3)).is_err());
+        // A capacity within bounds but a body far shorter than it claims: a length error,
+        // found from the header alone.
+        let error = Replay::from_bytes(&header(1_000_000, 16, u64::MAX)).unwrap_err();
+        assert!(error.contains("were expected"), "{error}");
     }
 
     #[test]

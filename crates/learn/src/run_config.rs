@@ -9,6 +9,11 @@ use serde::{Deserialize, Serialize};
 use crate::ddpg::DdpgConfig;
 use crate::dqn::DqnConfig;
 
+/// The most bytes one training batch may hold (its states and next states as f32): 256 MB,
+/// 873 states of 8 frames or 436 of 16, where the paper's batches take 9.8 MB (32 × 8) and
+/// 2.5 MB (64 × 1).
+pub const MAX_BATCH_BYTES: u64 = 256_000_000;
+
 /// Which agent learns.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -298,6 +303,27 @@ impl RunConfig {
             Algorithm::Dqn => self.dqn.validate().map_err(|e| e.within("dqn"))?,
             Algorithm::Ddpg => self.ddpg.validate().map_err(|e| e.within("ddpg"))?,
         }
+        // A batch holds s and s′ as f32 stacks: 4096 states of 16 frames would be 2.5 GB.
+        let batch_bytes = self.batch_size() as u64
+            * self.memory.stack_frames as u64
+            * mdrl_core::FRAME_LEN as u64
+            * 4
+            * 2;
+        if batch_bytes > MAX_BATCH_BYTES {
+            return Err(ConfigError::new(
+                match self.algorithm {
+                    Algorithm::Dqn => "dqn.batch_size",
+                    Algorithm::Ddpg => "ddpg.batch_size",
+                },
+                format!(
+                    "{} states of {} frames take {:.2} GB a batch, over the {} MB this allows",
+                    self.batch_size(),
+                    self.memory.stack_frames,
+                    batch_bytes as f64 / 1e9,
+                    MAX_BATCH_BYTES / 1_000_000
+                ),
+            ));
+        }
         self.reward.validate().map_err(|e| e.within("reward"))?;
         self.actions.validate().map_err(|e| e.within("actions"))?;
         if self.actions.bumper_shield && !(self.fusion.bumpers && self.fusion.no_reading_as_far) {
@@ -525,6 +551,15 @@ mod tests {
         assert_eq!(
             field(r#"{"memory": {"stack_frames": 17}}"#),
             "memory.stack_frames"
+        );
+        // A batch over its memory bound, named by the agent's batch field.
+        assert_eq!(
+            field(r#"{"memory": {"stack_frames": 16}, "dqn": {"batch_size": 4096}}"#),
+            "dqn.batch_size"
+        );
+        assert!(
+            RunConfig::from_json(r#"{"memory": {"stack_frames": 16}, "dqn": {"batch_size": 400}}"#)
+                .is_ok()
         );
         // A task that never ends has unbounded returns at γ = 1.
         assert_eq!(field(r#"{"dqn": {"gamma": 1.0}}"#), "dqn.gamma");

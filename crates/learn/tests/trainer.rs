@@ -408,3 +408,30 @@ fn a_state_of_the_wrong_size_is_refused_by_the_outside_policy_path() {
     let message = outputs.unwrap_err().to_string();
     assert!(message.contains("100 floats"), "{message}");
 }
+
+#[test]
+fn a_checkpoint_whose_replay_does_not_fit_its_config_is_refused() {
+    // A checkpoint of an n = 8 run whose replay section holds 4-frame states (a damaged or
+    // spliced file with a correct checksum) is refused, not left to fail at the first update.
+    let device = cpu_device();
+    let config = small("dqn-n8", "simple");
+    let mut trainer = Trainer::new(config.clone(), body("simple", 1), &device).unwrap();
+    for _ in 0..10 {
+        trainer.step(0.0).unwrap();
+    }
+    let bytes = trainer.checkpoint();
+    let kind = mdrl_learn::checkpoint::CHECKPOINT;
+    let mut container = mdrl_learn::container::Container::from_bytes(&bytes, &kind).unwrap();
+    let mut other = mdrl_learn::Replay::new(config.memory.replay_capacity, 4).unwrap();
+    other.push_first_frame(&mdrl_core::Frame::zeros());
+    container.put("replay", other.to_bytes());
+    let spliced = container.to_bytes(&kind);
+    let error = match Trainer::resume(&spliced, body("simple", 1), &device) {
+        Ok(_) => panic!("a replay of 4-frame states was taken for an 8-frame run"),
+        Err(e) => e.to_string(),
+    };
+    assert!(
+        error.contains("4-frame") && error.contains("config"),
+        "{error}"
+    );
+}

@@ -282,6 +282,17 @@ impl Body for SimBody {
                 self.world().name
             )));
         }
+        let pose = state.pose;
+        let floor = &self.scene.floor;
+        if !(pose.x.is_finite() && pose.y.is_finite() && pose.yaw.is_finite())
+            || !(floor.min.x..=floor.max.x).contains(&pose.x)
+            || !(floor.min.y..=floor.max.y).contains(&pose.y)
+        {
+            return Err(bad(format!(
+                "the state's pose ({}, {}, {}) is not on this world's floor",
+                pose.x, pose.y, pose.yaw
+            )));
+        }
         self.coverage.restore_mask(&state.covered).map_err(bad)?;
         self.pose = state.pose;
         self.depth_rng = state.depth_rng;

@@ -210,3 +210,27 @@ fn turning_in_place_keeps_position_and_integrates_heading() {
         "back near the start: {q:?}"
     );
 }
+
+#[test]
+fn a_saved_state_with_a_pose_off_the_floor_is_refused() {
+    use mdrl_core::Body as _;
+    let world = mdrl_sim::shipped::world("simple").unwrap().unwrap();
+    let mut body =
+        mdrl_sim::SimBody::new(world.clone(), mdrl_sim::SimConfig::default(), 1).unwrap();
+    let saved: serde_json::Value = serde_json::from_slice(&body.save_state()).unwrap();
+    // JSON has no NaN or infinity, so off the floor is what a damaged state can say.
+    for (x, y) in [(1e9, 0.0), (0.0, -1e9), (3.4e38, 3.4e38)] {
+        let mut state = saved.clone();
+        state["pose"]["x"] = serde_json::json!(x);
+        state["pose"]["y"] = serde_json::json!(y);
+        let bytes = serde_json::to_vec(&state).unwrap();
+        assert!(
+            body.load_state(&bytes).is_err(),
+            "pose ({x}, {y}) was taken"
+        );
+    }
+    let mut fresh = mdrl_sim::SimBody::new(world, mdrl_sim::SimConfig::default(), 1).unwrap();
+    fresh
+        .load_state(&serde_json::to_vec(&saved).unwrap())
+        .expect("a state of its own floor loads");
+}
