@@ -73,6 +73,18 @@ fn kept_steps(run: &Path) -> Vec<u64> {
     steps
 }
 
+/// The kept weights the rule chooses among: the scheduled checkpoints from `from_step` on
+/// (every `checkpoint_every` steps, and the last). A stop saves one wherever it falls, and when a
+/// sweep happened to be stopped must not change what its rule chooses from.
+fn candidate_steps(run: &Path, config: &RunConfig, from_step: u64) -> Vec<u64> {
+    kept_steps(run)
+        .into_iter()
+        .filter(|&s| {
+            s >= from_step && (s.is_multiple_of(config.checkpoint_every) || s == config.steps)
+        })
+        .collect()
+}
+
 /// Chooses the weights of the trained run in `run` by the sweep's rule, and records why in
 /// `choice.json` (kept: a second call reads it back).
 pub fn choose(
@@ -101,7 +113,7 @@ pub fn choose(
             from_step,
         } => {
             let mut candidates = Vec::new();
-            for step in kept_steps(run).into_iter().filter(|s| s >= from_step) {
+            for step in candidate_steps(run, config, *from_step) {
                 let weights = files::weights_at(step);
                 let mut policy = None;
                 let mut candidate = Candidate {
@@ -240,4 +252,27 @@ pub fn evaluate_baseline_replica(
         }
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_checkpoint_a_stop_saved_off_schedule_is_no_candidate() {
+        let run = std::env::temp_dir().join(format!("mdrl-candidates-{}", std::process::id()));
+        let kept = run.join(files::WEIGHTS_HISTORY);
+        std::fs::create_dir_all(&kept).unwrap();
+        for step in [100, 137, 200, 250, 300] {
+            std::fs::write(kept.join(format!("step-{step:07}.mdrl")), b"").unwrap();
+        }
+        let config = RunConfig {
+            steps: 250,
+            checkpoint_every: 100,
+            ..RunConfig::default()
+        };
+        assert_eq!(candidate_steps(&run, &config, 150), vec![200, 250, 300]);
+        assert_eq!(candidate_steps(&run, &config, 0), vec![100, 200, 250, 300]);
+        std::fs::remove_dir_all(&run).unwrap();
+    }
 }

@@ -284,10 +284,10 @@ impl Body for SimBody {
         }
         let pose = state.pose;
         let floor = &self.scene.floor;
-        if !(pose.x.is_finite() && pose.y.is_finite() && pose.yaw.is_finite())
-            || !(floor.min.x..=floor.max.x).contains(&pose.x)
-            || !(floor.min.y..=floor.max.y).contains(&pose.y)
-        {
+        let on_floor = pose.yaw.is_finite()
+            && (floor.min.x..=floor.max.x).contains(&pose.x)
+            && (floor.min.y..=floor.max.y).contains(&pose.y);
+        if !on_floor {
             return Err(bad(format!(
                 "the state's pose ({}, {}, {}) is not on this world's floor",
                 pose.x, pose.y, pose.yaw
