@@ -296,6 +296,10 @@ struct Inner {
     shutting_down: AtomicBool,
 }
 
+/// How long shutdown waits for a connect that is still opening its ports (the boards get 5 s
+/// to answer).
+pub const JOIN_CONNECTING: Duration = Duration::from_secs(10);
+
 /// The server's robot: at most one connection at a time. Cheap to clone; clones share it.
 #[derive(Clone)]
 pub struct RobotBridge {
@@ -325,13 +329,21 @@ impl RobotBridge {
 
     /// The state now.
     pub fn state(&self) -> RobotState {
-        self.inner.state.read().expect("state lock").clone()
+        self.inner
+            .state
+            .read()
+            .unwrap_or_else(std::sync::PoisonError::into_inner)
+            .clone()
     }
 
     /// The state now and a receiver of later events, taken together so that none falls
     /// between them.
     pub fn subscribe(&self) -> (RobotState, broadcast::Receiver<RobotEvent>) {
-        let state = self.inner.state.read().expect("state lock");
+        let state = self
+            .inner
+            .state
+            .read()
+            .unwrap_or_else(std::sync::PoisonError::into_inner);
         (state.clone(), self.inner.events.subscribe())
     }
 
@@ -366,9 +378,23 @@ impl RobotBridge {
             }
             *slot = Slot::Connecting;
         }
-        match self.open(&plan) {
+        // A panic while opening (a device library's) must not leave the slot Connecting for
+        // ever, where every later connect would get 409.
+        let opened = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| self.open(&plan)))
+            .unwrap_or_else(|_| Err(ApiError::internal("connecting the robot panicked")));
+        match opened {
             Ok(connection) => {
                 let mut slot = self.slot();
+                // The server may have begun to shut down while the ports opened: then this
+                // robot must not drive. Checked under the slot's lock, which shutdown takes too.
+                if self.inner.shutting_down.load(Ordering::SeqCst) {
+                    *slot = Slot::Idle;
+                    drop(slot);
+                    Self::end(connection);
+                    self.inner.update(|s| s.connected = false);
+                    self.inner.set_status(BridgeStatus::Disconnected, None);
+                    return Err(ApiError::shutting_down());
+                }
                 *slot = Slot::Connected(connection);
                 drop(slot);
                 Ok(self.state())
@@ -426,6 +452,10 @@ impl RobotBridge {
         let stop = control.stop_handle();
         let interrupt = Arc::new(AtomicBool::new(false));
         let (switches, switch_rx) = mpsc::channel();
+        if self.inner.shutting_down.load(Ordering::SeqCst) {
+            // The server began to shut down while the ports opened: no driving now.
+            return Err(ApiError::shutting_down());
+        }
         self.inner.update(|s| {
             s.connected = true;
             s.status = BridgeStatus::Driving;
@@ -537,36 +567,66 @@ impl RobotBridge {
 
     /// The server is shutting down: speed 0 at once, and no new connection.
     pub fn begin_shutdown(&self) {
+        let slot = self.slot();
         self.inner.shutting_down.store(true, Ordering::SeqCst);
-        if let Slot::Connected(connection) = &*self.slot() {
+        if let Slot::Connected(connection) = &*slot {
             connection.interrupt.store(true, Ordering::SeqCst);
             connection.stop.stop();
         }
     }
 
-    /// Waits for the loop to save and let go of the ports (after [`Self::begin_shutdown`]).
+    /// Waits for the loop to save and let go of the ports (after [`Self::begin_shutdown`]). A
+    /// connect still opening its ports is waited for too (at most [`JOIN_CONNECTING`]); it sees
+    /// the shutdown and lets go of the robot itself.
     pub fn join(&self) {
-        let connection = match std::mem::replace(&mut *self.slot(), Slot::Idle) {
-            Slot::Connected(connection) => connection,
-            _ => return,
-        };
-        Self::end(connection);
+        let deadline = std::time::Instant::now() + JOIN_CONNECTING;
+        loop {
+            let mut slot = self.slot();
+            match &*slot {
+                Slot::Connecting if std::time::Instant::now() < deadline => {
+                    drop(slot);
+                    std::thread::sleep(Duration::from_millis(20));
+                }
+                Slot::Connected(_) => {
+                    let Slot::Connected(connection) = std::mem::replace(&mut *slot, Slot::Idle)
+                    else {
+                        unreachable!("matched just above")
+                    };
+                    drop(slot);
+                    Self::end(connection);
+                    return;
+                }
+                _ => return,
+            }
+        }
     }
 }
 
 impl Inner {
     fn update(&self, change: impl FnOnce(&mut RobotState)) {
-        change(&mut self.state.write().expect("state lock"));
+        change(
+            &mut self
+                .state
+                .write()
+                .unwrap_or_else(std::sync::PoisonError::into_inner),
+        );
     }
 
     fn publish_state(&self) {
-        let state = self.state.read().expect("state lock").clone();
+        let state = self
+            .state
+            .read()
+            .unwrap_or_else(std::sync::PoisonError::into_inner)
+            .clone();
         let _ = self.events.send(RobotEvent::State(Box::new(state)));
     }
 
     fn set_status(&self, status: BridgeStatus, error: Option<String>) {
         let step = {
-            let mut state = self.state.write().expect("state lock");
+            let mut state = self
+                .state
+                .write()
+                .unwrap_or_else(std::sync::PoisonError::into_inner);
             state.status = status;
             state.error = error.clone();
             state.step

@@ -368,19 +368,29 @@ struct Devices {
     quit: Arc<AtomicBool>,
     /// Every BaseControl speed the base received, in order of change.
     speeds: Arc<(Mutex<Vec<i16>>, Condvar)>,
+    /// While false the IR board stays silent (a board that is slow to start).
+    ir_speaks: Arc<AtomicBool>,
 }
 
 impl Devices {
     fn start() -> Self {
+        let devices = Self::start_silent_ir();
+        devices.ir_speaks.store(true, Ordering::SeqCst);
+        devices
+    }
+
+    /// The devices with the IR board silent until `ir_speaks` is set.
+    fn start_silent_ir() -> Self {
         let mut kobuki_pty = Pty::open(Duration::ZERO).unwrap();
         let mut ir_pty = Pty::open(Duration::ZERO).unwrap();
         let listener = TcpListener::bind("127.0.0.1:0").unwrap();
         let depth = format!("tcp:{}", listener.local_addr().unwrap());
         let quit = Arc::new(AtomicBool::new(false));
+        let ir_speaks = Arc::new(AtomicBool::new(false));
         let speeds = Arc::new((Mutex::new(Vec::new()), Condvar::new()));
         let (kobuki, ranges) = (kobuki_pty.path().to_string(), ir_pty.path().to_string());
         {
-            let (quit, speeds) = (quit.clone(), speeds.clone());
+            let (quit, speeds, ir_speaks) = (quit.clone(), speeds.clone(), ir_speaks.clone());
             std::thread::spawn(move || {
                 let mut base = KobukiEmulator::default();
                 let mut arduino = ArduinoEmulator::default();
@@ -403,7 +413,9 @@ impl Devices {
                     }
                     base.advance(tick, wheel_travel(base.commanded_twist(), tick));
                     let _ = kobuki_pty.device().write_all(&base.feedback_frame());
-                    let _ = ir_pty.device().write_all(&arduino.line([1.2, 1.5, 1.2]));
+                    if ir_speaks.load(Ordering::SeqCst) {
+                        let _ = ir_pty.device().write_all(&arduino.line([1.2, 1.5, 1.2]));
+                    }
                     // Pacing the emulated boards, not waiting for a result.
                     std::thread::sleep(tick);
                 }
@@ -429,6 +441,7 @@ impl Devices {
             depth,
             quit,
             speeds,
+            ir_speaks,
         }
     }
 }
@@ -548,4 +561,66 @@ async fn a_connection_drives_refuses_a_second_switches_policy_and_stops_with_spe
     assert_eq!(status, StatusCode::OK, "{state}");
     let (status, _) = drive(&app, "/api/robot/stop", None, Some(LOCAL), None).await;
     assert_eq!(status, StatusCode::OK);
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_connect_still_opening_when_the_server_shuts_down_never_drives() {
+    let data = TempDir::new("robot-shutdown-race");
+    let models = data.0.join("models");
+    write_model(&models, "model-n8", "dqn-n8");
+    let app = app_with(&data.0, &models, None);
+    let devices = Devices::start_silent_ir();
+    let body = json!({
+        "kobuki": devices.kobuki, "ranges": devices.ranges, "depth": devices.depth,
+        "depth_size": "80x60", "weights": "model-n8",
+    })
+    .to_string();
+    // The connect waits for the IR board, which is silent for now.
+    let connect = {
+        let app_router = app.router.clone();
+        tokio::spawn(async move {
+            let mut request = Request::post("/api/robot/connect")
+                .header(header::CONTENT_TYPE, "application/json")
+                .body(Body::from(body))
+                .unwrap();
+            request
+                .extensions_mut()
+                .insert(ConnectInfo(LOCAL.parse::<SocketAddr>().unwrap()));
+            let response = tower::ServiceExt::oneshot(app_router, request)
+                .await
+                .unwrap();
+            response.status()
+        })
+    };
+    let bridge = app.state.robot.clone();
+    let deadline = std::time::Instant::now() + Duration::from_secs(10);
+    while bridge.state().status != mdrl_server::robot_bridge::BridgeStatus::Connecting {
+        assert!(
+            std::time::Instant::now() < deadline,
+            "never began to connect"
+        );
+        tokio::time::sleep(Duration::from_millis(10)).await;
+    }
+    // The server begins to shut down meanwhile and waits for the bridge; then the IR board
+    // speaks and the connect can finish opening.
+    bridge.begin_shutdown();
+    let shutdown = {
+        let bridge = bridge.clone();
+        std::thread::spawn(move || bridge.join())
+    };
+    devices.ir_speaks.store(true, Ordering::SeqCst);
+    let status = connect.await.unwrap();
+    shutdown.join().unwrap();
+    assert_eq!(
+        status,
+        StatusCode::SERVICE_UNAVAILABLE,
+        "the connect saw the shutdown"
+    );
+    let state = bridge.state();
+    assert!(!state.connected, "{state:?}");
+    let speeds = devices.speeds.0.lock().unwrap().clone();
+    assert!(
+        speeds.iter().all(|&s| s == 0),
+        "the base never got a speed but 0: {speeds:?}"
+    );
 }
