@@ -56,7 +56,7 @@ pub struct RobotArgs {
     pub depth: String,
     /// Size of the depth frames, WIDTHxHEIGHT pixels.
     #[arg(long, default_value = "640x480", value_name = "WxH", allow_hyphen_values = true,
-          value_parser = crate::commands::robot::parse_size)]
+          value_parser = mdrl_robot::control::parse_size)]
     pub depth_size: (usize, usize),
     /// Weights to start from (`weights.mdrl` of a run trained in simulation).
     #[arg(long, required_unless_present = "resume")]
@@ -149,7 +149,7 @@ pub struct ServeArgs {
     pub robot_depth: Option<String>,
     /// Size of the robot's depth frames, WIDTHxHEIGHT pixels.
     #[arg(long, default_value = "640x480", value_name = "WxH", allow_hyphen_values = true,
-          value_parser = crate::commands::robot::parse_size)]
+          value_parser = mdrl_robot::control::parse_size)]
     pub robot_depth_size: (usize, usize),
     /// What drives the robot: a finished run's id (in DATA/runs/) or a shipped model's name.
     #[arg(long, value_name = "NAME", requires = "robot_kobuki")]

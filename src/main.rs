@@ -4,6 +4,7 @@
 mod cli;
 mod commands;
 mod evaluation;
+mod log_clock;
 mod report;
 mod stats;
 mod sweep;

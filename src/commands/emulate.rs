@@ -19,7 +19,7 @@ use std::net::{TcpListener, TcpStream};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc;
-use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
+use std::time::{Duration, Instant};
 
 use mdrl_core::{Body, RawSensors, Rng};
 use mdrl_robot::emulator::{ArduinoEmulator, BatteryModel, HostEvent, KobukiEmulator, PowerSource};
@@ -30,6 +30,7 @@ use mdrl_sim::{SimBody, SimConfig};
 use serde_json::json;
 
 use crate::cli::EmulateArgs;
+use crate::log_clock::unix_s;
 use crate::world_arg;
 
 /// The boards' cycle.
@@ -40,14 +41,6 @@ const DEPTH_EVERY: u64 = 5;
 /// What standard input accepts.
 pub const COMMANDS: &str = "charge | adapter | unplug | battery VOLTS | bump [MS] | \
                             wheel-drop on|off | garbage kobuki|ranges BYTES | quit";
-
-/// Seconds since the Unix epoch: both `mdrl emulate` and `mdrl robot` stamp their logs with
-/// it, so events of the two processes can be compared.
-pub fn unix_s() -> f64 {
-    SystemTime::now()
-        .duration_since(UNIX_EPOCH)
-        .map_or(0.0, |d| d.as_secs_f64())
-}
 
 fn log(mut event: serde_json::Value) {
     event["t"] = json!(unix_s());

@@ -21,7 +21,7 @@ use mdrl_robot::{BatteryPolicy, KobukiBody};
 use serde_json::json;
 
 use crate::cli::RobotArgs;
-use crate::commands::emulate::unix_s;
+use crate::log_clock::unix_s;
 
 /// The odometry path, one row per control step, in the run directory.
 const PATH_FILE: &str = "path.csv";
@@ -221,9 +221,4 @@ fn log_step(job: &Job<KobukiBody>, report: &StepReport, started: Instant, out: &
     if let Some(record) = &report.record {
         log(json!({"event": "metrics", "step": report.step, "record": record}));
     }
-}
-
-/// `--depth-size WxH`.
-pub fn parse_size(text: &str) -> Result<(usize, usize), String> {
-    mdrl_robot::control::parse_size(text)
 }

@@ -1,7 +1,7 @@
 //! Short-term memory: the state is the last n fused frames, newest first (paper eq. 5,
 //! Algorithm 1 GET_STATE; SPEC section 4).
 
-use crate::config::ConfigError;
+use crate::config_error::ConfigError;
 use crate::frame::{FRAME_LEN, Frame};
 
 /// The largest n the system supports (the paper: "increasing n more than 16 can increase the

@@ -13,6 +13,7 @@ pub mod action;
 pub mod baseline;
 pub mod body;
 pub mod config;
+pub mod config_error;
 pub mod digest;
 pub mod frame;
 pub mod frame_stack;
