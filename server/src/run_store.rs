@@ -147,8 +147,15 @@ impl RunStore {
     /// Deletes run `id`: the directory is first renamed aside (one atomic step, after which
     /// the run is gone), then removed.
     pub fn delete(&self, id: &str) -> io::Result<()> {
+        let aside = self.set_aside(id)?;
+        std::fs::remove_dir_all(aside)
+    }
+
+    /// Renames run `id`'s directory aside, one atomic step after which the run is gone; returns
+    /// where it went, for the caller to remove when it can.
+    pub fn set_aside(&self, id: &str) -> io::Result<PathBuf> {
         let aside = self.root.join(format!(".deleting-{id}"));
         std::fs::rename(self.dir(id), &aside)?;
-        std::fs::remove_dir_all(aside)
+        Ok(aside)
     }
 }

@@ -69,7 +69,15 @@ struct Control {
 
 struct Inner {
     store: RunStore,
+    /// The runs as the API shows them. Held only for in-memory reads and updates, never across
+    /// file I/O, so `list`, `get` and `subscribe` never wait behind a disk.
     runs: RwLock<BTreeMap<String, RunEntry>>,
+    /// Held while a new run's id is picked and its directory made, so that two requests in the
+    /// same second get different ids.
+    creating: Mutex<()>,
+    /// Held across a status change and the write of its status file, so that the files are
+    /// written in the order of the changes.
+    status_io: Mutex<()>,
     control: Mutex<Control>,
     max_concurrent: usize,
     progress_interval: Duration,
@@ -124,6 +132,8 @@ impl Runner {
             inner: Arc::new(Inner {
                 store,
                 runs: RwLock::new(runs),
+                creating: Mutex::new(()),
+                status_io: Mutex::new(()),
                 control: Mutex::new(Control::default()),
                 max_concurrent: max_concurrent.max(1),
                 progress_interval,
@@ -176,15 +186,14 @@ impl Runner {
             queue_has_room(&control)?;
         }
         let id = {
-            // One writer at a time picks ids, so two requests in the same second differ.
-            let runs = self.inner.runs.write().expect("runs lock");
+            // One creator at a time picks ids, so two requests in the same second differ.
+            let _creating = self.inner.creating.lock().unwrap_or_else(|e| e.into_inner());
             let id = self.inner.store.new_id(&config, world);
             let status = self
                 .inner
                 .store
                 .create(&id, &config)
                 .map_err(|e| ApiError::internal(format!("creating run {id}: {e}")))?;
-            drop(runs);
             let entry = entry_from(
                 StoredRun {
                     id: id.clone(),
@@ -255,20 +264,29 @@ impl Runner {
 
     /// Deletes a run that is neither running nor queued, with its directory.
     pub fn delete(&self, id: &str) -> Result<(), ApiError> {
-        let control = self.control();
-        let mut runs = self.inner.runs.write().expect("runs lock");
-        let entry = runs.get(id).ok_or_else(|| not_found(id))?;
-        if entry.summary.status.is_active() || control.active.contains_key(id) {
-            return Err(ApiError::conflict(format!(
-                "run {id} is {}; stop it before deleting it",
-                entry.summary.status.as_str()
-            )));
+        let aside = {
+            let control = self.control();
+            let mut runs = self.inner.runs.write().expect("runs lock");
+            let entry = runs.get(id).ok_or_else(|| not_found(id))?;
+            if entry.summary.status.is_active() || control.active.contains_key(id) {
+                return Err(ApiError::conflict(format!(
+                    "run {id} is {}; stop it before deleting it",
+                    entry.summary.status.as_str()
+                )));
+            }
+            // One rename, under the locks: from here the run is gone.
+            let aside = self
+                .inner
+                .store
+                .set_aside(id)
+                .map_err(|e| ApiError::internal(format!("deleting run {id}: {e}")))?;
+            runs.remove(id);
+            aside
+        };
+        // Its files go after the locks are let go: removing a run's checkpoints takes a while.
+        if let Err(e) = std::fs::remove_dir_all(&aside) {
+            tracing::warn!("removing {} of deleted run {id}: {e}", aside.display());
         }
-        self.inner
-            .store
-            .delete(id)
-            .map_err(|e| ApiError::internal(format!("deleting run {id}: {e}")))?;
-        runs.remove(id);
         tracing::info!("run {id} deleted");
         Ok(())
     }
@@ -385,28 +403,33 @@ impl Inner {
 
     /// Writes and announces a status change.
     fn set_status(&self, id: &str, status: RunStatus, error: Option<String>) {
-        let mut runs = self.runs.write().expect("runs lock");
-        let Some(entry) = runs.get_mut(id) else {
-            return;
+        let _in_order = self.status_io.lock().unwrap_or_else(|e| e.into_inner());
+        let (file, events) = {
+            let mut runs = self.runs.write().expect("runs lock");
+            let Some(entry) = runs.get_mut(id) else {
+                return;
+            };
+            let summary = &mut entry.summary;
+            summary.status = status;
+            summary.error = error.clone();
+            summary.updated_unix_s = unix_now();
+            let file = StatusFile {
+                status,
+                step: summary.step,
+                error: error.clone(),
+                created_unix_s: summary.created_unix_s,
+                updated_unix_s: summary.updated_unix_s,
+            };
+            (file, entry.events.clone())
         };
-        let summary = &mut entry.summary;
-        summary.status = status;
-        summary.error = error.clone();
-        summary.updated_unix_s = unix_now();
-        let file = StatusFile {
-            status,
-            step: summary.step,
-            error: error.clone(),
-            created_unix_s: summary.created_unix_s,
-            updated_unix_s: summary.updated_unix_s,
-        };
+        // The file (with its fsync) outside the runs lock; `status_io` keeps the order.
         if let Err(e) = self.store.write_status(id, &file) {
             tracing::error!("writing the status of run {id}: {e}");
         }
-        tracing::info!("run {id}: {} at step {}", status.as_str(), summary.step);
-        let _ = entry.events.send(RunEvent::Status {
+        tracing::info!("run {id}: {} at step {}", status.as_str(), file.step);
+        let _ = events.send(RunEvent::Status {
             status,
-            step: summary.step,
+            step: file.step,
             error,
         });
     }

@@ -71,7 +71,12 @@ pub async fn stop(
     State(state): State<AppState>,
     Path(id): Path<String>,
 ) -> ApiResult<Response> {
-    let run = state.runner.stop(checked("id", &id)?)?;
+    let id = checked("id", &id)?.to_string();
+    let runner = state.runner.clone();
+    // Stopping a queued run writes its status file (with an fsync): not on an async worker.
+    let run = tokio::task::spawn_blocking(move || runner.stop(&id))
+        .await
+        .map_err(ApiError::internal)??;
     let code = if run.status == crate::run_status::RunStatus::Stopped {
         StatusCode::OK
     } else {
