@@ -187,7 +187,11 @@ impl Runner {
         }
         let id = {
             // One creator at a time picks ids, so two requests in the same second differ.
-            let _creating = self.inner.creating.lock().unwrap_or_else(|e| e.into_inner());
+            let _creating = self
+                .inner
+                .creating
+                .lock()
+                .unwrap_or_else(|e| e.into_inner());
             let id = self.inner.store.new_id(&config, world);
             let status = self
                 .inner
