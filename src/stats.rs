@@ -18,6 +18,17 @@ pub const BOOTSTRAP_RESAMPLES: usize = 10_000;
 /// so that a report can be redrawn exactly).
 pub const REPORT_SEED: u64 = 20_211_207;
 
+/// The resampling RNG of one statistic, named by `key` (its table, row and column): each has a
+/// stream of its own, so that a run added to one config, or a window added to a curve, moves no
+/// other interval in the report.
+pub fn rng_for(key: &str) -> Rng {
+    // FNV-1a: a fixed, portable hash of the key.
+    let stream = key.bytes().fold(0xCBF2_9CE4_8422_2325u64, |h, b| {
+        (h ^ u64::from(b)).wrapping_mul(0x0000_0100_0000_01B3)
+    });
+    Rng::for_stream(REPORT_SEED, stream)
+}
+
 /// A point estimate with its 95 % interval.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Estimate {

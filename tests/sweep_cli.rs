@@ -177,6 +177,29 @@ fn a_tiny_sweep_trains_evaluates_and_reports() {
         1 + 2 * 5 * 6,
         "2 configs × 5 metrics × 6 windows"
     );
+
+    // Each interval resamples with a stream of its own: a window more in one run's curves (as
+    // while a run trains) moves no interval of the evaluation tables, and a redraw of the same
+    // files is the same report.
+    let improvement_before = improvement.clone();
+    let metrics = out.join("runs/n1/seed-1/metrics.jsonl");
+    let text = std::fs::read_to_string(&metrics).unwrap();
+    let mut last: Value = serde_json::from_str(text.lines().last().unwrap()).unwrap();
+    last["step"] = (last["step"].as_u64().unwrap() + 50).into();
+    std::fs::write(&metrics, format!("{text}{last}\n")).unwrap();
+    ok(&["report", out.to_str().unwrap()]);
+    assert_eq!(
+        std::fs::read_to_string(report.join("evaluation.csv")).unwrap(),
+        table
+    );
+    assert_eq!(
+        std::fs::read_to_string(report.join("improvement.csv")).unwrap(),
+        improvement_before
+    );
+    assert_ne!(
+        std::fs::read_to_string(report.join("curves.csv")).unwrap(),
+        curves
+    );
 }
 
 #[test]

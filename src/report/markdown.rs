@@ -93,7 +93,7 @@ pub fn summary(
         md,
         "- Statistics: the interquartile mean (IQM) over runs × evaluation seeds with 95 % stratified-bootstrap \
          intervals (runs resampled within each evaluation seed; Agarwal et al. 2021); curves are the mean over \
-         training seeds with 95 % percentile-bootstrap bands. {BOOTSTRAP_RESAMPLES} resamples, seed {REPORT_SEED}.\n"
+         training seeds with 95 % percentile-bootstrap bands. {BOOTSTRAP_RESAMPLES} resamples, each interval from its own stream of seed {REPORT_SEED} (keyed by its table, row and column).\n"
     );
 
     let _ = writeln!(md, "## Configs\n");

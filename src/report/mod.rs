@@ -17,9 +17,6 @@ pub mod tables;
 use std::fmt::Write as _;
 use std::path::Path;
 
-use mdrl_core::Rng;
-
-use crate::stats::REPORT_SEED;
 use load::Sweep;
 
 /// Draws the report of the sweep in `dir` into `out`; the paths written.
@@ -33,8 +30,6 @@ pub fn write_report(dir: &Path, out: &Path) -> Result<Vec<String>, String> {
         written.push(path.display().to_string());
         Ok(())
     };
-    let mut rng = Rng::new(REPORT_SEED);
-
     let learnt: Vec<_> = sweep
         .groups
         .iter()
@@ -46,7 +41,10 @@ pub fn write_report(dir: &Path, out: &Path) -> Result<Vec<String>, String> {
     for metric in curves::CURVE_METRICS {
         let drawn: Vec<(String, Vec<curves::CurvePoint>)> = learnt
             .iter()
-            .map(|g| (g.name.clone(), curves::curve(g, metric, &mut rng)))
+            .map(|g| {
+                let mut rng = crate::stats::rng_for(&format!("curve|{}|{}", g.name, metric.key));
+                (g.name.clone(), curves::curve(g, metric, &mut rng))
+            })
             .filter(|(_, c)| !c.is_empty())
             .collect();
         for (name, points) in &drawn {
@@ -97,7 +95,7 @@ pub fn write_report(dir: &Path, out: &Path) -> Result<Vec<String>, String> {
     }
     save(&mut written, "evaluations.csv", &drives)?;
 
-    let rows = tables::eval_rows(&sweep, &mut rng);
+    let rows = tables::eval_rows(&sweep);
     let mut table_csv = String::from(
         "world,epsilon,policy,baseline,runs,seeds,coverage_iqm,coverage_low,coverage_high,collisions_iqm,collisions_low,collisions_high,turning_iqm,turning_low,turning_high\n",
     );
@@ -124,7 +122,7 @@ pub fn write_report(dir: &Path, out: &Path) -> Result<Vec<String>, String> {
     }
     save(&mut written, "evaluation.csv", &table_csv)?;
 
-    let improvements = tables::improvements(&sweep, &mut rng);
+    let improvements = tables::improvements(&sweep);
     let mut improvement_csv =
         String::from("world,epsilon,x,y,runs_x,runs_y,probability,low,high\n");
     for i in &improvements {

@@ -2,8 +2,6 @@
 //! interquartile mean over runs × evaluation seeds with stratified-bootstrap 95 % intervals, and
 //! the probability of improvement between the sweep's named pairs.
 
-use mdrl_core::Rng;
-
 use super::load::{Group, Sweep};
 use crate::evaluation::Evaluation;
 use crate::stats::{self, Estimate};
@@ -89,7 +87,7 @@ pub fn matrix(
 }
 
 /// Every row of the evaluation table, world by world, ε by ε.
-pub fn eval_rows(sweep: &Sweep, rng: &mut Rng) -> Vec<EvalRow> {
+pub fn eval_rows(sweep: &Sweep) -> Vec<EvalRow> {
     let protocol = &sweep.spec.evaluation;
     let mut rows = Vec::new();
     for world in &protocol.worlds {
@@ -100,6 +98,9 @@ pub fn eval_rows(sweep: &Sweep, rng: &mut Rng) -> Vec<EvalRow> {
                 if coverage.is_empty() {
                     continue;
                 }
+                let rng_of = |score: &str| {
+                    stats::rng_for(&format!("eval|{world}|{epsilon}|{}|{score}", group.name))
+                };
                 rows.push(EvalRow {
                     world: crate::sweep::layout::world_label(world),
                     epsilon,
@@ -107,9 +108,9 @@ pub fn eval_rows(sweep: &Sweep, rng: &mut Rng) -> Vec<EvalRow> {
                     baseline: group.baseline,
                     runs: coverage.len(),
                     tasks: protocol.seeds.len(),
-                    coverage: stats::iqm_stratified(&coverage, rng),
-                    collisions: stats::iqm_stratified(&of(COLLISIONS), rng),
-                    turning: stats::iqm_stratified(&of(TURNING), rng),
+                    coverage: stats::iqm_stratified(&coverage, &mut rng_of("coverage")),
+                    collisions: stats::iqm_stratified(&of(COLLISIONS), &mut rng_of("collisions")),
+                    turning: stats::iqm_stratified(&of(TURNING), &mut rng_of("turning")),
                 });
             }
         }
@@ -118,7 +119,7 @@ pub fn eval_rows(sweep: &Sweep, rng: &mut Rng) -> Vec<EvalRow> {
 }
 
 /// The sweep's comparisons on coverage, world by world, ε by ε.
-pub fn improvements(sweep: &Sweep, rng: &mut Rng) -> Vec<Improvement> {
+pub fn improvements(sweep: &Sweep) -> Vec<Improvement> {
     let protocol = &sweep.spec.evaluation;
     let group = |name: &str| sweep.groups.iter().find(|g| !g.baseline && g.name == name);
     let mut out = Vec::new();
@@ -139,7 +140,11 @@ pub fn improvements(sweep: &Sweep, rng: &mut Rng) -> Vec<Improvement> {
                     x: x.clone(),
                     y: y.clone(),
                     runs: (mx.len(), my.len()),
-                    probability: stats::probability_of_improvement(&mx, &my, rng),
+                    probability: stats::probability_of_improvement(
+                        &mx,
+                        &my,
+                        &mut stats::rng_for(&format!("improvement|{world}|{epsilon}|{x}|{y}")),
+                    ),
                 });
             }
         }
