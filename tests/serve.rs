@@ -127,7 +127,7 @@ fn a_posted_run_finishes_and_serves_metrics_and_weights() {
         .unwrap();
     let policy = Policy::from_bytes(&bytes, &cpu_device()).unwrap();
     assert_eq!(policy.header.trained_steps, 200);
-    let (action, _) = policy.act(&vec![0.25; 8 * mdrl_core::FRAME_LEN]);
+    let (action, _) = policy.act(&vec![0.25; 8 * mdrl_core::FRAME_LEN]).unwrap();
     assert!(matches!(action, mdrl_core::Action::Discrete(_)));
 }
 

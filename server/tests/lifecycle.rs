@@ -106,7 +106,7 @@ async fn a_run_trains_to_finished_and_serves_its_metrics_and_weights() {
         (policy.header.trained_steps, policy.stack_frames()),
         (120, 8)
     );
-    let (action, _) = policy.act(&vec![0.5; 8 * mdrl_core::FRAME_LEN]);
+    let (action, _) = policy.act(&vec![0.5; 8 * mdrl_core::FRAME_LEN]).unwrap();
     assert!(matches!(action, mdrl_core::Action::Discrete(_)));
 
     let (_, models) = app.get("/api/models").await;

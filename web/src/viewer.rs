@@ -186,7 +186,11 @@ impl Viewer {
     /// values or the actor's turn and gas, what a `GpuPolicy` of the same weights must give.
     pub fn flex_outputs(&mut self) -> Vec<f32> {
         let state = self.trainer.observe().to_vec();
-        self.policy.act(&state).1.values()
+        // The trainer's states always fit its policy; nothing (an empty list) if one did not.
+        self.policy
+            .act(&state)
+            .map(|(_, outputs)| outputs.values())
+            .unwrap_or_default()
     }
 
     /// One control step from the policy's outputs for [`Viewer::observe`]'s state, computed

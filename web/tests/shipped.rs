@@ -31,7 +31,9 @@ fn every_shipped_model_decodes_into_the_current_networks() {
         (Algorithm::Ddpg, 1)
     );
     for policy in [dqn, ddpg] {
-        let (action, _) = policy.act(&vec![0.5; policy.stack_frames() * mdrl_core::FRAME_LEN]);
+        let (action, _) = policy
+            .act(&vec![0.5; policy.stack_frames() * mdrl_core::FRAME_LEN])
+            .unwrap();
         let twist = action.to_twist(&mdrl_core::ActionConfig::default());
         assert!(twist.linear.is_finite() && twist.angular.is_finite());
     }

@@ -293,9 +293,25 @@ impl Policy {
         self.header.stack_frames
     }
 
-    /// The action for a state (`[n, 60, 80]` floats): greedy (DQN) or noiseless (DDPG).
-    pub fn act(&self, state: &[f32]) -> (Action, PolicyOutputs) {
-        match &self.net {
+    /// An error unless `state` holds this policy's n frames of 60 × 80 floats.
+    fn check_state(&self, state: &[f32]) -> Result<(), WeightsError> {
+        let expected = self.header.stack_frames * FRAME_LEN;
+        if state.len() == expected {
+            Ok(())
+        } else {
+            Err(WeightsError(format!(
+                "a state of {} floats, where {} frames of 60 × 80 are {expected}",
+                state.len(),
+                self.header.stack_frames
+            )))
+        }
+    }
+
+    /// The action for a state (`[n, 60, 80]` floats): greedy (DQN) or noiseless (DDPG). A state
+    /// of another length is an error, not a panic in the network.
+    pub fn act(&self, state: &[f32]) -> Result<(Action, PolicyOutputs), WeightsError> {
+        self.check_state(state)?;
+        Ok(match &self.net {
             PolicyNet::Dqn(net) => {
                 let q = q_values(net, state, self.header.stack_frames, &self.device);
                 (Action::Discrete(greedy(q)), PolicyOutputs::Q(q))
@@ -304,21 +320,14 @@ impl Policy {
                 let a = actor_action(actor, state, self.header.stack_frames, &self.device);
                 (Action::Continuous(a), PolicyOutputs::Actor(a))
             }
-        }
+        })
     }
 
     /// The policy's outputs for a state, read back without blocking: what a device whose
     /// results arrive asynchronously needs (WebGPU in a browser, where a blocking read is
     /// impossible). On flex it gives what [`Policy::act`] gives.
     pub async fn outputs_async(&self, state: &[f32]) -> Result<PolicyOutputs, WeightsError> {
-        let expected = self.header.stack_frames * FRAME_LEN;
-        if state.len() != expected {
-            return Err(WeightsError(format!(
-                "a state of {} floats, where {} frames of 60 × 80 are {expected}",
-                state.len(),
-                self.header.stack_frames
-            )));
-        }
+        self.check_state(state)?;
         let input = state_input(state, self.header.stack_frames, &self.device);
         let output = match &self.net {
             PolicyNet::Dqn(net) => net.forward(input),

@@ -299,7 +299,7 @@ fn resumes_exactly(mut config: RunConfig) {
     }
     let weights = |t: &Trainer<SimBody>| {
         let policy = mdrl_learn::Policy::from_agent(t.agent(), header(), &device);
-        policy.act(&vec![0.5; 8 * 4800]).1
+        policy.act(&vec![0.5; 8 * 4800]).unwrap().1
     };
     assert_eq!(
         weights(&resumed),

@@ -48,8 +48,11 @@ fn dqn_weights_round_trip_exactly() {
     assert!(bytes.len() < 8_000_000, "compact: {} bytes", bytes.len());
     let loaded = Policy::from_bytes(&bytes, &device).unwrap();
     assert_eq!(loaded.header, policy.header);
-    assert_eq!(loaded.act(&state(5)), policy.act(&state(5)));
-    let PolicyOutputs::Q(q) = loaded.act(&state(5)).1 else {
+    assert_eq!(
+        loaded.act(&state(5)).unwrap(),
+        policy.act(&state(5)).unwrap()
+    );
+    let PolicyOutputs::Q(q) = loaded.act(&state(5)).unwrap().1 else {
         panic!("a DQN gives Q values")
     };
     assert!(q.iter().all(|v| v.is_finite()));
@@ -66,7 +69,10 @@ fn ddpg_weights_carry_the_critic_and_load_into_an_agent() {
     ));
     let policy = Policy::from_agent(&agent, header(Algorithm::Ddpg, 1), &device);
     let loaded = Policy::from_bytes(&policy.to_bytes(), &device).unwrap();
-    assert_eq!(loaded.act(&state(1)), policy.act(&state(1)));
+    assert_eq!(
+        loaded.act(&state(1)).unwrap(),
+        policy.act(&state(1)).unwrap()
+    );
 
     let mut fresh = Agent::Ddpg(DdpgAgent::new(
         DdpgConfig::default(),
@@ -78,7 +84,7 @@ fn ddpg_weights_carry_the_critic_and_load_into_an_agent() {
     let Agent::Ddpg(fresh) = fresh else {
         unreachable!()
     };
-    let PolicyOutputs::Actor(expected) = policy.act(&state(1)).1 else {
+    let PolicyOutputs::Actor(expected) = policy.act(&state(1)).unwrap().1 else {
         panic!()
     };
     assert_eq!(
@@ -158,6 +164,10 @@ fn damaged_or_stale_weights_are_refused_with_a_reason() {
         .0;
     assert!(cut.contains("damaged") && cut.contains("CRC-32"), "{cut}");
     assert!(Policy::from_bytes(b"not weights at all", &device).is_err());
+    // A state of another length is an error, not a panic in the network.
+    let policy = Policy::from_bytes(&bytes, &device).unwrap();
+    let error = policy.act(&[0.5; 100]).unwrap_err().0;
+    assert!(error.contains("100 floats"), "{error}");
     // A header that claims another network shape than the tensors have, in a file whose
     // checksum is right: a stale file.
     let mut container = Container::from_bytes(&bytes, &WEIGHTS).unwrap();
