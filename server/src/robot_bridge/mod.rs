@@ -10,6 +10,20 @@
 //! shutdown) sends speed 0 through the body's stop handle at once, then the loop saves its
 //! checkpoint and lets go of the ports.
 
+//!
+//! Split by job: [`state`] is what the API shows, [`plan`] what a connect request resolves to,
+//! and the drive thread's side is in `drive.rs`.
+
+mod drive;
+pub mod plan;
+pub mod state;
+
+pub use plan::{ConnectPlan, resolve_weights};
+pub use state::{BridgeStatus, BumpersView, PortsView, PoseView, RobotEvent, RobotState};
+
+use drive::drive;
+use plan::load_policy;
+
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc;
@@ -18,17 +32,12 @@ use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
 use axum::http::StatusCode;
-use mdrl_learn::{Algorithm, Job, Policy, StepReport, cpu_device};
-use mdrl_robot::control::{
-    ControlLoop, RobotPorts, RobotRunOptions, Supervisor, open_body, start_job,
-};
+use mdrl_learn::{Algorithm, Job, Policy, StepReport};
+use mdrl_robot::control::{ControlLoop, RobotRunOptions, Supervisor, open_body, start_job};
 use mdrl_robot::{BatteryPolicy, KobukiBody, StopHandle};
-use serde::Serialize;
 use tokio::sync::broadcast;
 
 use crate::error::ApiError;
-use crate::run_status::RunStatus;
-use crate::runner::Runner;
 
 /// State events are spaced at least this much (the loop steps at 5 Hz; a pause polls the
 /// battery at 5 Hz too).
@@ -39,232 +48,6 @@ const EVENT_BUFFER: usize = 64;
 
 /// How long a policy switch waits for the loop to take it (a learning step can be slow).
 const SWITCH_TIMEOUT: Duration = Duration::from_secs(20);
-
-/// Where the robot stands.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
-#[serde(rename_all = "lowercase")]
-pub enum BridgeStatus {
-    /// No robot (yet).
-    Disconnected,
-    /// Opening the ports and waiting for both boards.
-    Connecting,
-    /// The policy drives it.
-    Driving,
-    /// Stopped for a charge (battery low); resumes by itself.
-    Paused,
-    /// Stopped on request or at shutdown; the ports are let go.
-    Stopped,
-    /// A link or the loop failed; the ports are let go.
-    Failed,
-}
-
-/// A pose in the odometry frame (where the robot started).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
-pub struct PoseView {
-    /// Metres forward of the start.
-    pub x: f32,
-    /// Metres left of the start.
-    pub y: f32,
-    /// Radians counter-clockwise from the start heading.
-    pub yaw: f32,
-}
-
-/// The three bumpers.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
-pub struct BumpersView {
-    /// Left bumper pressed.
-    pub left: bool,
-    /// Centre bumper pressed.
-    pub centre: bool,
-    /// Right bumper pressed.
-    pub right: bool,
-}
-
-/// The links the robot was connected through.
-#[derive(Debug, Clone, PartialEq, Eq, Serialize)]
-pub struct PortsView {
-    /// The Kobuki's serial port.
-    pub kobuki: String,
-    /// The IR Arduino's serial port.
-    pub ranges: String,
-    /// The depth source.
-    pub depth: String,
-}
-
-/// What `GET /api/robot` answers and `state` events carry.
-#[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct RobotState {
-    /// Whether a control loop holds the ports now.
-    pub connected: bool,
-    /// Where it stands.
-    pub status: BridgeStatus,
-    /// The run's step count.
-    pub step: u64,
-    /// The odometry pose.
-    pub pose: Option<PoseView>,
-    /// Filtered IR ranges `[left, centre, right]`, metres.
-    pub ranges: Option<[f32; 3]>,
-    /// The bumpers.
-    pub bumpers: Option<BumpersView>,
-    /// Battery voltage.
-    pub battery_v: Option<f32>,
-    /// `charged`, `charging` or `discharging`.
-    pub charger: Option<&'static str>,
-    /// The BaseControl on the wire now: speed, mm/s.
-    pub speed_mm_s: i16,
-    /// The BaseControl on the wire now: radius, mm (0 straight, 1 on the spot).
-    pub radius_mm: i16,
-    /// Whether the last step collided.
-    pub collided: bool,
-    /// Collisions so far in this connection.
-    pub collisions: u64,
-    /// Hazard stops so far (bumper, cliff, wheel drop).
-    pub hazard_stops: u64,
-    /// The weights driving it (a run id or a shipped model's name).
-    pub weights: Option<String>,
-    /// Whether it keeps learning on board.
-    pub learning: bool,
-    /// The run on the robot, a directory of `DATA/robot/`.
-    pub run: Option<String>,
-    /// Its links.
-    pub ports: Option<PortsView>,
-    /// Why it failed or would not connect.
-    pub error: Option<String>,
-}
-
-impl RobotState {
-    fn disconnected() -> Self {
-        Self {
-            connected: false,
-            status: BridgeStatus::Disconnected,
-            step: 0,
-            pose: None,
-            ranges: None,
-            bumpers: None,
-            battery_v: None,
-            charger: None,
-            speed_mm_s: 0,
-            radius_mm: 0,
-            collided: false,
-            collisions: 0,
-            hazard_stops: 0,
-            weights: None,
-            learning: false,
-            run: None,
-            ports: None,
-            error: None,
-        }
-    }
-}
-
-/// One event of `GET /api/robot/events`.
-#[derive(Debug, Clone, PartialEq)]
-pub enum RobotEvent {
-    /// SSE `state`: the whole state, at a bounded rate.
-    State(Box<RobotState>),
-    /// SSE `status`: where the robot stands changed.
-    Status {
-        /// The new status.
-        status: BridgeStatus,
-        /// The step then.
-        step: u64,
-        /// Why, for a failure.
-        error: Option<String>,
-    },
-    /// SSE `policy`: other weights drive it from this step on.
-    Policy {
-        /// The weights' name.
-        weights: String,
-        /// The step.
-        step: u64,
-    },
-}
-
-impl RobotEvent {
-    /// The SSE event name.
-    pub fn name(&self) -> &'static str {
-        match self {
-            Self::State(_) => "state",
-            Self::Status { .. } => "status",
-            Self::Policy { .. } => "policy",
-        }
-    }
-
-    /// The SSE data: one JSON object.
-    pub fn data(&self) -> String {
-        match self {
-            Self::State(state) => serde_json::to_string(state).expect("state serialises"),
-            Self::Status {
-                status,
-                step,
-                error,
-            } => crate::events::status_data(status, *step, error.as_deref()),
-            Self::Policy { weights, step } => {
-                serde_json::json!({ "weights": weights, "step": step }).to_string()
-            }
-        }
-    }
-}
-
-/// A connect request, checked: the links, the weights file and how to learn.
-#[derive(Debug, Clone)]
-pub struct ConnectPlan {
-    /// The three links.
-    pub ports: RobotPorts,
-    /// The weights' name (a run id or a shipped model).
-    pub weights: String,
-    /// The weights file.
-    pub weights_path: PathBuf,
-    /// Keep learning on board.
-    pub learn: bool,
-    /// Exploration (ε or σ); `None` for the default.
-    pub epsilon: Option<f32>,
-}
-
-/// Finds the weights called `name`: a finished run's `weights.mdrl` first, else a shipped
-/// model `MODELS/{name}.mdrl`. `name` must already be checked with [`crate::names::checked`].
-pub fn resolve_weights(
-    runner: &Runner,
-    models_dir: &Path,
-    field: &str,
-    name: &str,
-) -> Result<PathBuf, ApiError> {
-    if let Ok(run) = runner.get(name) {
-        if run.status != RunStatus::Finished {
-            return Err(ApiError::bad_field(
-                field,
-                format!(
-                    "run {name} is {}; only a finished run's weights drive the robot",
-                    run.status.as_str()
-                ),
-            ));
-        }
-        let path = runner.store().weights(name);
-        if path.is_file() {
-            return Ok(path);
-        }
-        return Err(ApiError::bad_field(
-            field,
-            format!("run {name} has no weights"),
-        ));
-    }
-    let path = models_dir.join(format!("{name}.mdrl"));
-    if path.is_file() {
-        return Ok(path);
-    }
-    Err(ApiError::not_found(
-        field,
-        format!("no finished run and no shipped model named \"{name}\" (see GET /api/models)"),
-    ))
-}
-
-/// Reads weights for the robot.
-fn load_policy(field: &str, path: &Path) -> Result<Policy, ApiError> {
-    let bytes = std::fs::read(path)
-        .map_err(|e| ApiError::internal(format!("reading {}: {e}", path.display())))?;
-    Policy::from_bytes(&bytes, &cpu_device())
-        .map_err(|e| ApiError::bad_field(field, format!("not usable weights: {e}")))
-}
 
 struct Switch {
     policy: Policy,
@@ -638,147 +421,4 @@ impl Inner {
         });
         self.publish_state();
     }
-}
-
-/// The server's view of the loop.
-struct Bridge<'a> {
-    inner: &'a Inner,
-    interrupt: &'a AtomicBool,
-    switches: mpsc::Receiver<Switch>,
-    last_sent: Option<Instant>,
-}
-
-impl Bridge<'_> {
-    fn observe(&mut self, job: &Job<KobukiBody>, report: Option<&StepReport>) {
-        let body = job.trainer().body();
-        let status = body.status();
-        let (_, collisions) = body.counts();
-        self.inner.update(|s| {
-            s.step = job.steps();
-            s.pose = Some(PoseView {
-                x: status.pose.x,
-                y: status.pose.y,
-                yaw: status.pose.yaw,
-            });
-            s.ranges = status.ranges;
-            if let Some(core) = status.core {
-                s.bumpers = Some(BumpersView {
-                    left: core.bumper_left(),
-                    centre: core.bumper_centre(),
-                    right: core.bumper_right(),
-                });
-                s.battery_v = Some(core.battery_volts());
-                s.charger = Some(if core.charger.is_charged() {
-                    "charged"
-                } else if core.charger.is_charging() {
-                    "charging"
-                } else {
-                    "discharging"
-                });
-            }
-            s.speed_mm_s = status.sending.speed_mm_s;
-            s.radius_mm = status.sending.radius_mm;
-            s.hazard_stops = status.hazard_stops;
-            s.collisions = collisions;
-            if let Some(report) = report {
-                s.collided = report.collided;
-            }
-        });
-        if self
-            .last_sent
-            .is_none_or(|t| t.elapsed() >= self.inner.state_interval)
-        {
-            self.last_sent = Some(Instant::now());
-            self.inner.publish_state();
-        }
-    }
-}
-
-impl Supervisor for Bridge<'_> {
-    fn interrupted(&self) -> bool {
-        self.interrupt.load(Ordering::SeqCst)
-    }
-
-    fn between_steps(&mut self, job: &mut Job<KobukiBody>) {
-        while let Ok(switch) = self.switches.try_recv() {
-            let loaded = job
-                .trainer_mut()
-                .agent_mut()
-                .load_policy(&switch.policy)
-                .map_err(|e| e.to_string());
-            if loaded.is_ok() {
-                let step = job.steps();
-                self.inner
-                    .update(|s| s.weights = Some(switch.weights.clone()));
-                tracing::info!("robot: {} drives from step {step}", switch.weights);
-                let _ = self.inner.events.send(RobotEvent::Policy {
-                    weights: switch.weights.clone(),
-                    step,
-                });
-            }
-            let _ = switch.reply.send(loaded);
-        }
-    }
-
-    fn stepped(&mut self, job: &Job<KobukiBody>, report: &StepReport) {
-        self.observe(job, Some(report));
-    }
-
-    fn paused(&mut self, job: &Job<KobukiBody>, volts: f32) {
-        tracing::info!("robot: battery low ({volts} V), paused for a charge");
-        self.observe(job, None);
-        self.inner.set_status(BridgeStatus::Paused, None);
-    }
-
-    fn waiting(&mut self, job: &Job<KobukiBody>) {
-        self.observe(job, None);
-    }
-
-    fn resumed(&mut self, job: &Job<KobukiBody>, volts: f32, _charged: bool) {
-        tracing::info!("robot: charged ({volts} V), driving on");
-        self.observe(job, None);
-        self.inner.set_status(BridgeStatus::Driving, None);
-    }
-}
-
-/// The robot thread: drive until stopped or failed, then speed 0, checkpoint, let go.
-fn drive(
-    inner: Arc<Inner>,
-    mut control: ControlLoop,
-    interrupt: Arc<AtomicBool>,
-    switches: mpsc::Receiver<Switch>,
-) {
-    let mut bridge = Bridge {
-        inner: &inner,
-        interrupt: &interrupt,
-        switches,
-        last_sent: None,
-    };
-    let outcome = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-        control.run(None, &mut bridge)
-    }));
-    drop(bridge);
-    let finished = control.finish();
-    let (status, error) = match outcome {
-        Ok(Ok(_)) => (BridgeStatus::Stopped, None),
-        Ok(Err(e)) => (BridgeStatus::Failed, Some(e)),
-        Err(_) => (
-            BridgeStatus::Failed,
-            Some("the robot's control loop panicked".to_string()),
-        ),
-    };
-    if let Err(e) = &finished.saved {
-        tracing::error!("robot: saving the run's checkpoint: {e}");
-    }
-    match &error {
-        Some(e) => tracing::error!("robot: stopped at step {}: {e}", finished.step),
-        None => tracing::info!("robot: stopped at step {}", finished.step),
-    }
-    inner.update(|s| {
-        s.connected = false;
-        s.step = finished.step;
-        s.speed_mm_s = 0;
-        s.radius_mm = 0;
-    });
-    inner.set_status(status, error);
 }
