@@ -180,6 +180,27 @@ fn t(v: &Value) -> f64 {
     v["t"].as_f64().expect("every event has a time")
 }
 
+/// `mdrl robot` on the emulator that logged `ready`, reading depth frames as `depth_size`, with
+/// `weights` and its runs in `data`.
+fn robot_command(ready: &Value, depth_size: &str, weights: &Path, data: &Path) -> Vec<String> {
+    let s = |v: &Value| v.as_str().unwrap().to_string();
+    vec![
+        "robot".to_string(),
+        "--kobuki".into(),
+        s(&ready["kobuki"]),
+        "--ranges".into(),
+        s(&ready["ranges"]),
+        "--depth".into(),
+        s(&ready["depth"]),
+        "--depth-size".into(),
+        depth_size.to_string(),
+        "--weights".into(),
+        weights.display().to_string(),
+        "--data".into(),
+        data.display().to_string(),
+    ]
+}
+
 /// An emulator of `simple` and a robot on it.
 struct Rig {
     emulator: Process,
@@ -203,22 +224,8 @@ impl Rig {
         let emulator = Process::spawn(&args);
         let ready = emulator.wait("ready", event("ready"));
         let data = TempDir::new(&format!("hil-{name}"));
-        let s = |v: &Value| v.as_str().unwrap().to_string();
-        let mut args = vec![
-            "robot".to_string(),
-            "--kobuki".into(),
-            s(&ready["kobuki"]),
-            "--ranges".into(),
-            s(&ready["ranges"]),
-            "--depth".into(),
-            s(&ready["depth"]),
-            "--depth-size".into(),
-            s(&ready["depth_size"]),
-            "--weights".into(),
-            weights.display().to_string(),
-            "--data".into(),
-            data.0.display().to_string(),
-        ];
+        let depth_size = ready["depth_size"].as_str().unwrap().to_string();
+        let mut args = robot_command(&ready, &depth_size, weights, &data.0);
         args.extend(robot_args.iter().map(|s| s.to_string()));
         let robot = Process::spawn(&args);
         Rig {
@@ -454,24 +461,8 @@ fn a_depth_stream_of_another_size_is_blamed_on_the_depth_flag() {
     let emulator = Process::spawn(&args);
     let ready = emulator.wait("ready", event("ready"));
     let data = TempDir::new("hil-depth-size");
-    let s = |v: &Value| v.as_str().unwrap().to_string();
-    let args = vec![
-        "robot".to_string(),
-        "--kobuki".into(),
-        s(&ready["kobuki"]),
-        "--ranges".into(),
-        s(&ready["ranges"]),
-        "--depth".into(),
-        s(&ready["depth"]),
-        "--depth-size".into(),
-        "640x480".into(),
-        "--weights".into(),
-        weights().display().to_string(),
-        "--data".into(),
-        data.0.display().to_string(),
-        "--steps".into(),
-        "5".into(),
-    ];
+    let mut args = robot_command(&ready, "640x480", weights(), &data.0);
+    args.extend(["--steps".to_string(), "5".to_string()]);
     let mut robot = Process::spawn(&args);
     let status = robot.wait_exit();
     assert_eq!(status.code(), Some(2));

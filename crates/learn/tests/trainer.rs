@@ -118,12 +118,8 @@ fn forward_after_contact(config: RunConfig) -> (usize, usize) {
 
 #[test]
 fn the_bumper_shield_closes_forward_while_a_bumper_is_pressed() {
-    let mut config = small("explore-dqn-n8", "simple");
-    // The paper's action choice, and only the option under test.
-    config.actions = mdrl_core::ActionConfig::default();
+    let mut config = random_drive();
     config.steps = 400;
-    config.dqn.epsilon_start = 1.0;
-    config.dqn.epsilon_end = 1.0;
     let (forwards, contacts) = forward_after_contact(config.clone());
     assert!(
         contacts > 10 && forwards > 0,
@@ -133,6 +129,17 @@ fn the_bumper_shield_closes_forward_while_a_bumper_is_pressed() {
     let (forwards, contacts) = forward_after_contact(config);
     assert!(contacts > 10, "{contacts} steps in contact");
     assert_eq!(forwards, 0, "no Forward while a bumper is pressed");
+}
+
+/// 300 steps of uniformly random actions with the paper's action choice, for a test to turn on
+/// only the option it tests.
+fn random_drive() -> RunConfig {
+    let mut config = small("explore-dqn-n8", "simple");
+    config.actions = mdrl_core::ActionConfig::default();
+    config.steps = 300;
+    config.dqn.epsilon_start = 1.0;
+    config.dqn.epsilon_end = 1.0;
+    config
 }
 
 /// The actions of a 300-step drive in `simple` under `config`.
@@ -170,12 +177,7 @@ fn shortest_reversal(actions: &[mdrl_core::Action]) -> Option<usize> {
 
 #[test]
 fn a_committed_turn_keeps_the_opposite_turn_closed_but_forward_open() {
-    let mut config = small("explore-dqn-n8", "simple");
-    // The paper's action choice, and only the option under test.
-    config.actions = mdrl_core::ActionConfig::default();
-    config.steps = 300;
-    config.dqn.epsilon_start = 1.0;
-    config.dqn.epsilon_end = 1.0;
+    let mut config = random_drive();
     let free = drive_actions(config.clone());
     assert_eq!(
         shortest_reversal(&free),
@@ -199,12 +201,7 @@ fn a_committed_turn_keeps_the_opposite_turn_closed_but_forward_open() {
 
 /// The lengths of the maximal runs of one turn (Left, Left, Left is one run of 3) in a drive.
 fn turn_run_lengths(config: RunConfig) -> Vec<usize> {
-    let device = cpu_device();
-    let mut trainer = Trainer::new(config, body("simple", 4), &device).unwrap();
-    let mut actions = Vec::new();
-    while !trainer.is_finished() {
-        actions.push(trainer.step(0.0).unwrap().action);
-    }
+    let actions = drive_actions(config);
     let mut runs: Vec<usize> = Vec::new();
     for (i, action) in actions.iter().enumerate() {
         if !action.is_turning() {
@@ -225,12 +222,7 @@ fn turn_run_lengths(config: RunConfig) -> Vec<usize> {
 
 #[test]
 fn a_held_turn_runs_its_whole_hold_before_the_policy_chooses_again() {
-    let mut config = small("explore-dqn-n8", "simple");
-    // The paper's action choice, and only the option under test.
-    config.actions = mdrl_core::ActionConfig::default();
-    config.steps = 300;
-    config.dqn.epsilon_start = 1.0;
-    config.dqn.epsilon_end = 1.0;
+    let mut config = random_drive();
     let single = turn_run_lengths(config.clone());
     assert!(
         single.contains(&1),
