@@ -14,6 +14,22 @@ fn refused(args: &[&str]) -> String {
     stderr.lines().last().unwrap_or_default().to_string()
 }
 
+/// `mdrl robot` with ports that do not exist and `args`: the one line it is refused with, which
+/// must come before it opens anything.
+fn refused_robot(args: &[&str]) -> String {
+    let mut all = vec![
+        "robot",
+        "--kobuki",
+        "/nonexistent-kobuki",
+        "--ranges",
+        "/nonexistent-ranges",
+        "--depth",
+        "tcp:127.0.0.1:9",
+    ];
+    all.extend_from_slice(args);
+    refused(&all)
+}
+
 /// A small DQN config: learning after 40 steps, batches of 4, records every 40 steps.
 fn write_config(dir: &Path, steps: u64) -> PathBuf {
     let path = dir.join(format!("run-{steps}.json"));
@@ -307,17 +323,7 @@ fn a_weights_file_with_any_byte_changed_is_refused_naming_it() {
             assert!(line.contains("damaged"), "byte {at}: {line}");
         }
     }
-    let line = refused(&[
-        "robot",
-        "--weights",
-        damaged_arg,
-        "--kobuki",
-        "/nonexistent-kobuki",
-        "--ranges",
-        "/nonexistent-ranges",
-        "--depth",
-        "tcp:127.0.0.1:9",
-    ]);
+    let line = refused_robot(&["--weights", damaged_arg]);
     assert!(
         line.contains("--weights") && line.contains("damaged"),
         "{line}"
@@ -402,16 +408,9 @@ fn eval_can_drive_weights_with_another_action_choice_and_says_so() {
 fn a_negative_depth_size_is_refused_naming_the_flag_not_taken_for_another_flag() {
     let weights =
         std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("web/models/dqn-n8-simple.mdrl");
-    let line = refused(&[
-        "robot",
+    let line = refused_robot(&[
         "--depth-size",
         "-80x60",
-        "--kobuki",
-        "/nonexistent-kobuki",
-        "--ranges",
-        "/nonexistent-ranges",
-        "--depth",
-        "tcp:127.0.0.1:9",
         "--weights",
         weights.to_str().unwrap(),
     ]);

@@ -4,9 +4,9 @@
 //!   one closes, so idle connections cannot use up the process's file descriptors, which a
 //!   training run needs for its metrics and checkpoints (under `ulimit -n 1024`, 1,100 idle
 //!   connections used to fail a run with "Too many open files");
-//! - a request's headers must arrive within [`HEADER_READ_TIMEOUT`], and an idle keep-alive
-//!   connection is closed after as long (hyper's header read timeout, which needs a timer that
-//!   `axum::serve` does not give it);
+//! - a request's headers must arrive within [`HEADER_READ_TIMEOUT`] (hyper's header read
+//!   timeout, which needs a timer that `axum::serve` does not give it; hyper applies it to the
+//!   next request of an idle kept-alive connection too);
 //! - a failed accept (out of descriptors all the same) backs off instead of spinning.
 //!
 //! The peer's address reaches the handlers as axum's `ConnectInfo`, which the guard of the

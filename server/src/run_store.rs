@@ -144,15 +144,9 @@ impl RunStore {
         Ok(runs)
     }
 
-    /// Deletes run `id`: the directory is first renamed aside (one atomic step, after which
-    /// the run is gone), then removed.
-    pub fn delete(&self, id: &str) -> io::Result<()> {
-        let aside = self.set_aside(id)?;
-        std::fs::remove_dir_all(aside)
-    }
-
-    /// Renames run `id`'s directory aside, one atomic step after which the run is gone; returns
-    /// where it went, for the caller to remove when it can.
+    /// Deletes run `id` in its first step: renames its directory aside, one atomic step after
+    /// which the run is gone, and returns where it went, for the caller to remove when it can
+    /// (outside its locks).
     pub fn set_aside(&self, id: &str) -> io::Result<PathBuf> {
         let aside = self.root.join(format!(".deleting-{id}"));
         std::fs::rename(self.dir(id), &aside)?;

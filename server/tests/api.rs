@@ -382,36 +382,6 @@ async fn the_queue_refuses_runs_past_its_limit_and_writes_nothing_for_them() {
     assert!(status.is_success());
 }
 
-/// `method uri` with `body`, from `peer`, with `authorization` as the header's whole value.
-async fn from_peer(
-    app: &TestApp,
-    method: &str,
-    uri: &str,
-    body: Option<&str>,
-    peer: &str,
-    authorization: Option<&str>,
-) -> (StatusCode, Value) {
-    let mut request = Request::builder().method(method).uri(uri);
-    if body.is_some() {
-        request = request.header(header::CONTENT_TYPE, "application/json");
-    }
-    if let Some(value) = authorization {
-        request = request.header(header::AUTHORIZATION, value);
-    }
-    let mut request = request
-        .body(Body::from(body.unwrap_or("").to_string()))
-        .unwrap();
-    let addr: std::net::SocketAddr = peer.parse().unwrap();
-    request
-        .extensions_mut()
-        .insert(axum::extract::connect_info::ConnectInfo(addr));
-    let (status, bytes, _) = app.send(request).await;
-    (
-        status,
-        serde_json::from_slice(&bytes).unwrap_or(Value::Null),
-    )
-}
-
 #[tokio::test]
 async fn changing_runs_from_another_machine_needs_the_token_and_reading_does_not() {
     const REMOTE: &str = "192.0.2.7:40000";
@@ -430,7 +400,8 @@ async fn changing_runs_from_another_machine_needs_the_token_and_reading_does_not
     ];
     for (method, uri, body) in &changing {
         for auth in [None, Some("Bearer guess")] {
-            let (status, answer) = from_peer(&open, method, uri, *body, REMOTE, auth).await;
+            let (status, answer) =
+                common::send_from(&open, method, uri, *body, Some(REMOTE), auth).await;
             assert_eq!(
                 status,
                 StatusCode::FORBIDDEN,
@@ -470,7 +441,7 @@ async fn changing_runs_from_another_machine_needs_the_token_and_reading_does_not
         format!("/api/runs/{id}"),
         format!("/api/runs/{id}/metrics"),
     ] {
-        let (status, _) = from_peer(&open, "GET", &uri, None, REMOTE, None).await;
+        let (status, _) = common::send_from(&open, "GET", &uri, None, Some(REMOTE), None).await;
         assert_eq!(status, StatusCode::OK, "GET {uri}");
     }
     drop(open);
@@ -484,8 +455,15 @@ async fn changing_runs_from_another_machine_needs_the_token_and_reading_does_not
         Some("Basic s3cret"),
         Some("Bearer S3CRET"),
     ] {
-        let (status, answer) =
-            from_peer(&guarded, "POST", "/api/runs", Some(&run), REMOTE, auth).await;
+        let (status, answer) = common::send_from(
+            &guarded,
+            "POST",
+            "/api/runs",
+            Some(&run),
+            Some(REMOTE),
+            auth,
+        )
+        .await;
         assert_eq!(status, StatusCode::FORBIDDEN, "{auth:?}: {answer}");
     }
     assert_eq!(
@@ -494,12 +472,12 @@ async fn changing_runs_from_another_machine_needs_the_token_and_reading_does_not
         "nothing refused was written"
     );
     for scheme in ["Bearer", "bearer", "BEARER"] {
-        let (status, answer) = from_peer(
+        let (status, answer) = common::send_from(
             &guarded,
             "POST",
             "/api/runs",
             Some(&run),
-            REMOTE,
+            Some(REMOTE),
             Some(&format!("{scheme} s3cret")),
         )
         .await;

@@ -260,3 +260,36 @@ pub fn snapshot(dir: &Path) -> Vec<(PathBuf, Vec<u8>)> {
     files.sort();
     files
 }
+
+/// `method uri` with a JSON `body` if any, from `peer` if known (none: the guard counts it as
+/// off the loopback), with `authorization` as the header's whole value; answered as JSON.
+pub async fn send_from(
+    app: &TestApp,
+    method: &str,
+    uri: &str,
+    body: Option<&str>,
+    peer: Option<&str>,
+    authorization: Option<&str>,
+) -> (StatusCode, Value) {
+    let mut request = Request::builder().method(method).uri(uri);
+    if body.is_some() {
+        request = request.header(header::CONTENT_TYPE, "application/json");
+    }
+    if let Some(value) = authorization {
+        request = request.header(header::AUTHORIZATION, value);
+    }
+    let mut request = request
+        .body(Body::from(body.unwrap_or("").to_string()))
+        .unwrap();
+    if let Some(peer) = peer {
+        let addr: std::net::SocketAddr = peer.parse().unwrap();
+        request
+            .extensions_mut()
+            .insert(axum::extract::connect_info::ConnectInfo(addr));
+    }
+    let (status, bytes, _) = app.send_raw(request).await;
+    (
+        status,
+        serde_json::from_slice(&bytes).unwrap_or(Value::Null),
+    )
+}

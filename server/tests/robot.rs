@@ -54,25 +54,8 @@ async fn drive(
     peer: Option<&str>,
     auth: Option<&str>,
 ) -> (StatusCode, Value) {
-    let mut request = Request::post(uri);
-    if body.is_some() {
-        request = request.header(header::CONTENT_TYPE, "application/json");
-    }
-    if let Some(token) = auth {
-        request = request.header(header::AUTHORIZATION, format!("Bearer {token}"));
-    }
-    let mut request = request
-        .body(Body::from(body.unwrap_or("").to_string()))
-        .unwrap();
-    if let Some(peer) = peer {
-        let addr: SocketAddr = peer.parse().unwrap();
-        request.extensions_mut().insert(ConnectInfo(addr));
-    }
-    let (status, bytes, _) = app.send_raw(request).await;
-    (
-        status,
-        serde_json::from_slice(&bytes).unwrap_or(Value::Null),
-    )
+    let authorization = auth.map(|token| format!("Bearer {token}"));
+    common::send_from(app, "POST", uri, body, peer, authorization.as_deref()).await
 }
 
 fn connect_body(change: impl FnOnce(&mut Value)) -> String {

@@ -182,11 +182,6 @@ impl<B: Body> Job<B> {
         Ok(())
     }
 
-    /// Whether records or a save wait for [`Job::flush`].
-    pub fn has_unwritten(&self) -> bool {
-        !self.pending.is_empty() || self.save_due
-    }
-
     /// Saves the checkpoint, then the inference weights and their safetensors export, each
     /// atomically. The checkpoint goes first: weights never claim more steps than a resume
     /// would restore.

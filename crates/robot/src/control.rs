@@ -189,7 +189,7 @@ fn job_error(field: &'static str) -> impl Fn(&JobError) -> RunError {
 }
 
 /// The flag (and connect request field) that names `part`'s link.
-pub fn part_field(part: BodyPart) -> &'static str {
+fn part_field(part: BodyPart) -> &'static str {
     match part {
         BodyPart::Depth => "depth",
         BodyPart::Base => "kobuki",
