@@ -1,7 +1,7 @@
 //! `mdrl sweep` and `mdrl report` end to end: a tiny sweep (2 configs × 2 seeds × 300 steps)
 //! trained, evaluated and reported; a sweep killed mid-run and run again, with no window
 //! duplicated or missing and no finished run trained again; and bad sweep files refused by
-//! field.
+//! field; and a run whose checkpoint was lost trained again from step 0.
 
 mod common;
 
@@ -419,4 +419,54 @@ fn a_sweep_trains_with_the_settings_pinned_when_it_started_not_todays_preset() {
     assert_eq!(output.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&output.stderr).contains("configs/n1.json"));
     assert!(!damaged.join("runs").exists(), "nothing trained");
+}
+
+#[test]
+fn a_run_whose_checkpoint_was_lost_trains_again_from_the_start_and_drops_its_old_drives() {
+    let tmp = TempDir::new("sweep-lost");
+    let sweep = write_small_sweep(&tmp.0);
+    let out = tmp.0.join("out");
+    let args = [
+        "sweep",
+        sweep.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ];
+    ok(&args);
+    let run = out.join("runs/n1/seed-3");
+    let metrics = std::fs::read_to_string(run.join("metrics.jsonl")).unwrap();
+    let drive = run.join("eval/simple__eps-0__seed-7.json");
+    let evaluated = std::fs::read(&drive).unwrap();
+
+    // What a machine that kept only the committed text files leaves: a record of an unfinished
+    // run, its first window, and drives of weights that are gone.
+    let mut record = run_record(&run);
+    record["finished"] = false.into();
+    record["steps"] = 20.into();
+    std::fs::write(run.join("run.json"), record.to_string()).unwrap();
+    std::fs::write(
+        run.join("metrics.jsonl"),
+        format!("{}\n", metrics.lines().next().unwrap()),
+    )
+    .unwrap();
+    let _ = std::fs::remove_file(run.join("checkpoint.bin"));
+    let _ = std::fs::remove_dir_all(run.join("weights"));
+    std::fs::write(&drive, "{\"stale\": true}").unwrap();
+
+    ok(&args);
+    assert_eq!(
+        std::fs::read_to_string(run.join("metrics.jsonl")).unwrap(),
+        metrics,
+        "trained again from step 0, every window once"
+    );
+    let record = run_record(&run);
+    assert_eq!(record["finished"], true);
+    let segments = record["segments"].as_array().unwrap();
+    assert_eq!(segments.len(), 1, "the lost segment is dropped: {record}");
+    assert_eq!(segments[0]["from_step"], 0);
+    assert_eq!(
+        std::fs::read(&drive).unwrap(),
+        evaluated,
+        "the drive of the lost weights is made again"
+    );
 }

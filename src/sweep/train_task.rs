@@ -1,6 +1,7 @@
 //! Training one run of a sweep, or continuing it: a finished run is left alone, a run with a
 //! checkpoint resumes from it (its metrics after the checkpoint dropped, so no window is
-//! duplicated or missing), and anything else starts from its config. `run.json` is rewritten at
+//! duplicated or missing), and anything else (a run never started, or one whose checkpoint was
+//! lost) starts from its config. `run.json` is rewritten at
 //! every checkpoint with the run's provenance and wall time so far.
 
 use std::path::Path;
@@ -43,6 +44,13 @@ pub fn train(
         let body = sim_body(&config).map_err(|e| e.to_string())?;
         Job::create(dir, config, body).map_err(|e| format!("creating {}: {e}", dir.display()))?
     };
+    // A run whose checkpoint is gone (a machine that kept only the committed text files) starts
+    // again from step 0 above; the segments of its lost work go with it, so the record's wall
+    // time and provenance describe the weights this run will have.
+    let previous = previous.filter(|_| job.steps() > 0);
+    if job.steps() == 0 {
+        forget_drives_of_lost_weights(dir)?;
+    }
     let mut record = previous.unwrap_or_else(|| RunRecord {
         config: name.to_string(),
         seed: job.trainer().config().seed,
@@ -89,4 +97,24 @@ pub fn train(
     // Also where a run was killed after its last checkpoint and before its record.
     write_record(&job, &mut record)?;
     Ok(Trained::Finished)
+}
+
+/// Removes the validation and evaluation drives (and the choice made from them) of a run that
+/// starts again from step 0: they drove weights that are gone, and the sweep reuses any drive
+/// file it finds.
+fn forget_drives_of_lost_weights(dir: &Path) -> Result<(), String> {
+    for folder in ["validation", "eval"] {
+        match std::fs::remove_dir_all(dir.join(folder)) {
+            Err(e) if e.kind() != std::io::ErrorKind::NotFound => {
+                return Err(format!("removing {}: {e}", dir.join(folder).display()));
+            }
+            _ => {}
+        }
+    }
+    match std::fs::remove_file(dir.join(layout::CHOICE)) {
+        Err(e) if e.kind() != std::io::ErrorKind::NotFound => {
+            Err(format!("removing {}: {e}", dir.join(layout::CHOICE).display()))
+        }
+        _ => Ok(()),
+    }
 }
