@@ -1,16 +1,28 @@
 #!/usr/bin/env bash
-# Builds the two browser bundles: mdrl-web for wasm32 (release, SIMD), bound for the page by
+# Builds the browser bundles: mdrl-web for wasm32 (release, SIMD), bound for the page by
 # wasm-bindgen, which `mdrl serve` serves under /web/ (both folders are git-ignored):
 #   web/pkg/          the page's bundle: simulator, viewer, drawing, the policy on flex (≤ 5 MB);
-#   web/pkg-webgpu/   the same crate with the `webgpu` feature (burn's wgpu backend), which the
-#                     page loads beside it only where the browser offers WebGPU.
+#   web/pkg-webgpu/   with --webgpu only: the same crate with the `webgpu` feature (burn's wgpu
+#                     backend), which the page loads beside it where the browser offers WebGPU.
 #
-#   bash scripts/build_web.sh
+#   bash scripts/build_web.sh [--webgpu]
+#
+# The WebGPU bundle is built on request: it costs about 13 minutes on a 2-core machine, more
+# than the page's bundle and the server together, for a backend that has not beaten flex for
+# one state at a time on the machines measured (web/README.md). Without it the page runs on
+# flex and says how to build it. The test command builds both.
 #
 # Needs the wasm32 target and wasm-bindgen-cli at the version in Cargo.lock; scripts/setup.sh
 # installs both.
 set -euo pipefail
 cd "$(dirname "$0")/.."
+webgpu=no
+for arg in "$@"; do
+  case $arg in
+    --webgpu) webgpu=yes ;;
+    *) echo "build_web.sh: unknown argument $arg (the only flag is --webgpu)" >&2; exit 2 ;;
+  esac
+done
 target_dir=${CARGO_TARGET_DIR:-target}
 
 bundle() {
@@ -29,4 +41,11 @@ bundle() {
 }
 
 bundle web/pkg
-bundle web/pkg-webgpu --features webgpu
+if [ "$webgpu" = yes ]; then
+  bundle web/pkg-webgpu --features webgpu
+elif [ -d web/pkg-webgpu ]; then
+  # One built earlier may not match this build of the page's bundle (the weights format, the
+  # API), and the page would load it and fail; without it the page stays on flex.
+  rm -rf web/pkg-webgpu
+  echo "web/pkg-webgpu: removed (an older build); bash scripts/build_web.sh --webgpu builds it again"
+fi

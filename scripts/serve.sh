@@ -1,10 +1,17 @@
 #!/usr/bin/env bash
 # The main job: builds the browser bundle and the server, then runs `mdrl serve` with the
-# shipped weights on http://127.0.0.1:8080/ (arguments go to `mdrl serve`, e.g. --addr).
+# shipped weights on http://127.0.0.1:8080/ (other arguments go to `mdrl serve`, e.g. --addr).
+# --webgpu also builds the page's WebGPU bundle (scripts/build_web.sh), about 13 more minutes
+# on a 2-core machine; without it the page's policy runs on flex.
 #
-#   bash scripts/serve.sh [--addr 127.0.0.1:8080] [--data data]
+#   bash scripts/serve.sh [--webgpu] [--addr 127.0.0.1:8080] [--data data]
 set -euo pipefail
 cd "$(dirname "$0")/.."
+web_args=()
+serve_args=()
+for arg in "$@"; do
+  if [ "$arg" = --webgpu ]; then web_args+=(--webgpu); else serve_args+=("$arg"); fi
+done
 bash scripts/setup.sh
-bash scripts/build_web.sh
-exec cargo run --release -- serve "$@"
+bash scripts/build_web.sh ${web_args[@]+"${web_args[@]}"}
+exec cargo run --release -- serve ${serve_args[@]+"${serve_args[@]}"}

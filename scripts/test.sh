@@ -39,7 +39,7 @@ step "browser bundles: the page's (flex) and the WebGPU one (burn's wgpu backend
 # The WebGPU bundle is mdrl-learn built with its `wgpu` feature, so this also checks that the
 # optional wgpu backend compiles. The native build of it (`cargo check -p mdrl --features
 # wgpu`) takes 7 more minutes and is left out to keep CI under 45 (docs/BENCHMARKS.md, CI).
-bash scripts/build_web.sh
+bash scripts/build_web.sh --webgpu
 
 step "end to end in headless Chromium: the page, the viewer, the dashboard, WebGPU"
 # The `mdrl` the native tests ran (target/debug/mdrl, built for the integration tests), so this

@@ -17,6 +17,12 @@ async function webgpuBundle() {
   if (backendAsked === "cpu" || !navigator.gpu) return null;
   try {
     if (!(await navigator.gpu.requestAdapter())) return null;
+    // The WebGPU bundle is built only on request (scripts/build_web.sh --webgpu).
+    const built = await fetch("./pkg-webgpu/mdrl_web.js", { method: "HEAD" });
+    if (!built.ok) {
+      gpuError = "the WebGPU bundle is not built: bash scripts/serve.sh --webgpu (or scripts/build_web.sh --webgpu) builds it";
+      return null;
+    }
     const module = await import("./pkg-webgpu/mdrl_web.js");
     await module.default();
     return module;
@@ -224,7 +230,7 @@ function backendName() {
   const times = backendTimes
     ? ` (one forward pass: WebGPU ${backendTimes.webgpuMs.toFixed(1)} ms, flex ${backendTimes.flexMs.toFixed(1)} ms)` : "";
   if (gpu) return `wgpu on WebGPU for the forward pass, flex for the rest${times}`;
-  return gpuError ? `${backend()}; WebGPU failed: ${gpuError}` : `${backend()}${times}`;
+  return gpuError ? `${backend()}; WebGPU not used: ${gpuError}` : `${backend()}${times}`;
 }
 
 // One step. On flex it is done when this returns; on WebGPU it returns the promise of the
