@@ -112,9 +112,10 @@ fn forget_drives_of_lost_weights(dir: &Path) -> Result<(), String> {
         }
     }
     match std::fs::remove_file(dir.join(layout::CHOICE)) {
-        Err(e) if e.kind() != std::io::ErrorKind::NotFound => {
-            Err(format!("removing {}: {e}", dir.join(layout::CHOICE).display()))
-        }
+        Err(e) if e.kind() != std::io::ErrorKind::NotFound => Err(format!(
+            "removing {}: {e}",
+            dir.join(layout::CHOICE).display()
+        )),
         _ => Ok(()),
     }
 }

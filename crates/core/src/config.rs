@@ -4,7 +4,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::frame::FRAME_WIDTH;
+use crate::frame::{FRAME_HEIGHT, FRAME_WIDTH};
 use crate::frame_stack::MAX_STACK_FRAMES;
 
 pub use crate::config_error::ConfigError;
@@ -192,7 +192,14 @@ pub struct FusionConfig {
     /// large room reads like a wall at the lens, or like a pressed bumper. The near case is
     /// the IR sensors' and bumpers' to show, and they still write their bands as before.
     pub no_reading_as_far: bool,
+    /// Rows at the top of the frame that show where the body has been instead of depth: the
+    /// visit band of `crate::visit_band` (our extension, 0 = off in the paper's presets;
+    /// docs/DECISIONS.md). At most [`MAX_VISIT_ROWS`].
+    pub visit_rows: usize,
 }
+
+/// The most rows the visit band may take (a quarter of the image): the rest must stay depth.
+pub const MAX_VISIT_ROWS: usize = FRAME_HEIGHT / 4;
 
 impl Default for FusionConfig {
     fn default() -> Self {
@@ -201,6 +208,7 @@ impl Default for FusionConfig {
             band_columns: [27, 26, 27],
             bumpers: false,
             no_reading_as_far: false,
+            visit_rows: 0,
         }
     }
 }
@@ -220,6 +228,15 @@ impl FusionConfig {
                 format!(
                     "must be three non-zero widths adding up to {FRAME_WIDTH}, got {:?}",
                     self.band_columns
+                ),
+            ));
+        }
+        if self.visit_rows > MAX_VISIT_ROWS {
+            return Err(ConfigError::new(
+                "visit_rows",
+                format!(
+                    "must be from 0 to {MAX_VISIT_ROWS} (a quarter of the image), got {}",
+                    self.visit_rows
                 ),
             ));
         }

@@ -56,8 +56,9 @@ pub fn fuse_into(sensors: &RawSensors, config: &FusionConfig, frame: &mut Frame)
     }
 }
 
-/// Whether `frame` shows a contact: a band (left, centre, right) whose every pixel is 0, which
-/// is what a pressed bumper writes with [`FusionConfig::bumpers`]. With
+/// Whether `frame` shows a contact: a band (left, centre, right) whose every pixel is 0 (below
+/// the visit band's rows, [`FusionConfig::visit_rows`]), which is what a pressed bumper writes
+/// with [`FusionConfig::bumpers`]. With
 /// [`FusionConfig::no_reading_as_far`] the camera never writes 0, and an IR reading writes 0
 /// only at contact too, so the answer is the bumpers'. `pixels` is the frame's 4,800 values in
 /// any encoding where 0 stays 0 (bytes, or bytes / 255 as a state holds them).
@@ -70,6 +71,7 @@ pub fn shows_contact<T: Copy + PartialEq + Default>(pixels: &[T], config: &Fusio
         width > 0
             && pixels
                 .chunks_exact(FRAME_WIDTH)
+                .skip(config.visit_rows)
                 .all(|row| row[band.clone()].iter().all(|&p| p == zero))
     })
 }
@@ -217,6 +219,21 @@ mod tests {
         }
         bytes[59 * FRAME_WIDTH + 26] = 1;
         assert!(!shows_contact(&bytes, &config));
+
+        // The visit band's rows are not depth: a contact shows below them whatever they hold.
+        let banded = FusionConfig {
+            visit_rows: 8,
+            ..config.clone()
+        };
+        let mut bytes = fuse(&blind([true, false, false]), &banded)
+            .as_bytes()
+            .to_vec();
+        bytes[..8 * FRAME_WIDTH].fill(200);
+        assert!(shows_contact(&bytes, &banded));
+        assert!(
+            !shows_contact(&bytes, &config),
+            "without the band they count"
+        );
     }
 
     #[test]

@@ -24,13 +24,15 @@ pub mod novelty;
 pub mod reward;
 pub mod rng;
 pub mod sensors;
+pub mod visit_band;
 
 pub use action::{Action, ContinuousAction, DiscreteAction};
 pub use baseline::{BaselineAgent, BaselinePolicy};
 pub use body::{Body, BodyError, BodyErrorKind, BodyPart, DriveOutcome};
 pub use config::{
     ActionConfig, CameraConfig, ConfigError, FusionConfig, MAX_REPLAY_CAPACITY,
-    MAX_TURN_HOLD_STEPS, MemoryConfig, RangeSensorConfig, RewardConfig, RobotConfig,
+    MAX_TURN_HOLD_STEPS, MAX_VISIT_ROWS, MemoryConfig, RangeSensorConfig, RewardConfig,
+    RobotConfig,
 };
 pub use digest::Digest;
 pub use frame::{ENCODING_MAX_DEPTH_M, FRAME_HEIGHT, FRAME_LEN, FRAME_WIDTH, Frame, encode_depth};

@@ -54,28 +54,52 @@ impl NoveltyMemory {
         if config.novelty_bonus == 0.0 {
             return 0.0;
         }
-        let cell = (
-            (pose.x / config.novelty_cell_m).floor() as i32,
-            (pose.y / config.novelty_cell_m).floor() as i32,
-        );
+        if self.enter(pose, step, config) {
+            config.novelty_bonus
+        } else {
+            0.0
+        }
+    }
+
+    /// Records the body at `pose` after step `step` whatever the bonus (the visit band of
+    /// `crate::visit_band` needs the memory when the bonus is off), and says whether it has just
+    /// entered a cell it was not in within the window.
+    pub fn enter(&mut self, pose: Pose, step: u64, config: &RewardConfig) -> bool {
+        let cell = cell_of(pose.x, pose.y, config.novelty_cell_m);
         if self.current == Some(cell) {
             self.last_entered.insert(cell, step);
-            return 0.0;
+            return false;
         }
         self.current = Some(cell);
-        let novel = match self.last_entered.insert(cell, step) {
+        match self.last_entered.insert(cell, step) {
             None => true,
             Some(last) => {
                 config.novelty_window_steps > 0 && step - last > config.novelty_window_steps
             }
-        };
-        if novel { config.novelty_bonus } else { 0.0 }
+        }
+    }
+
+    /// Whether the cell holding the floor point (`x`, `y`) would be novel at step `step`: never
+    /// entered, or not within the window.
+    pub fn is_novel_at(&self, x: f32, y: f32, step: u64, config: &RewardConfig) -> bool {
+        match self.last_entered.get(&cell_of(x, y, config.novelty_cell_m)) {
+            None => true,
+            Some(&last) => {
+                config.novelty_window_steps > 0
+                    && step.saturating_sub(last) > config.novelty_window_steps
+            }
+        }
     }
 
     /// Cells visited so far.
     pub fn cells(&self) -> usize {
         self.last_entered.len()
     }
+}
+
+/// The square cell of side `cell_m` that holds the floor point (`x`, `y`).
+fn cell_of(x: f32, y: f32, cell_m: f32) -> (i32, i32) {
+    ((x / cell_m).floor() as i32, (y / cell_m).floor() as i32)
 }
 
 #[cfg(test)]

@@ -145,7 +145,7 @@ impl Default for RunConfig {
 
 /// The names of the presets: the paper's experiments, then the project's own exploring DQN
 /// and DDPG (docs/DECISIONS.md, "The exploring presets").
-pub const PRESETS: [&str; 8] = [
+pub const PRESETS: [&str; 11] = [
     "dqn-n1",
     "dqn-n5",
     "dqn-n8",
@@ -153,6 +153,9 @@ pub const PRESETS: [&str; 8] = [
     "explore-dqn-n1",
     "explore-dqn-n5",
     "explore-dqn-n8",
+    "explore-dqn-visits-n1",
+    "explore-dqn-visits-n5",
+    "explore-dqn-visits-n8",
     "explore-ddpg",
 ];
 
@@ -160,10 +163,19 @@ impl RunConfig {
     /// The preset `name`: the paper's experiments `dqn-n1`, `dqn-n5`, `dqn-n8` (100,000 steps,
     /// replay 50,000) or `ddpg` (n = 1, 20,000 steps, replay 20,000, window 100), or the
     /// project's exploring DQN `explore-dqn-n1`, `-n5`, `-n8` ([`RunConfig::explore_dqn`]) and
-    /// DDPG `explore-ddpg` ([`RunConfig::explore_ddpg`]).
+    /// DDPG `explore-ddpg` ([`RunConfig::explore_ddpg`]), and the exploring DQN that sees where
+    /// it has been, `explore-dqn-visits-n1`, `-n5`, `-n8` ([`RunConfig::explore_dqn_visits`]).
     pub fn preset(name: &str) -> Option<Self> {
         if name == "explore-ddpg" {
             return Some(Self::explore_ddpg());
+        }
+        if let Some(n) = name.strip_prefix("explore-dqn-visits-n") {
+            return match n {
+                "1" => Some(Self::explore_dqn_visits(name, 1)),
+                "5" => Some(Self::explore_dqn_visits(name, 5)),
+                "8" => Some(Self::explore_dqn_visits(name, 8)),
+                _ => None,
+            };
         }
         if let Some(n) = name.strip_prefix("explore-dqn-n") {
             return match n {
@@ -257,6 +269,21 @@ impl RunConfig {
                 ..paper.actions.clone()
             },
             ..paper
+        }
+    }
+
+    /// The exploring DQN ([`RunConfig::explore_dqn`]) with the visit band: the top 8 of the
+    /// frame's 60 rows show, per column, how much of the floor 0.5 to 2 m along it the body has
+    /// not entered within the novelty bonus's window (`mdrl_core::visit_band`), so the bonus
+    /// it is paid is one it can see coming. Everything else is `explore-dqn-n{n}`'s.
+    pub fn explore_dqn_visits(name: &str, n: usize) -> Self {
+        let explore = Self::explore_dqn(name, n);
+        Self {
+            fusion: FusionConfig {
+                visit_rows: 8,
+                ..explore.fusion.clone()
+            },
+            ..explore
         }
     }
 
@@ -482,8 +509,23 @@ mod tests {
                 ..ours.clone()
             };
             assert_eq!(unchanged, paper);
+            assert_eq!(
+                ours.fusion.visit_rows, 0,
+                "explore-dqn-n{n} has no visit band"
+            );
+            // The visits presets are explore-dqn's with the band, and nothing else changed.
+            let visits = RunConfig::preset(&format!("explore-dqn-visits-n{n}")).unwrap();
+            assert!(visits.fusion.visit_rows > 0);
+            assert_eq!(visits.preset, format!("explore-dqn-visits-n{n}"));
+            let without_band = RunConfig {
+                preset: ours.preset.clone(),
+                fusion: ours.fusion.clone(),
+                ..visits
+            };
+            assert_eq!(without_band, ours);
         }
         assert!(RunConfig::preset("explore-dqn-n3").is_none());
+        assert!(RunConfig::preset("explore-dqn-visits-n3").is_none());
         let ddpg = RunConfig::preset("explore-ddpg").unwrap();
         let paper = RunConfig::preset("ddpg").unwrap();
         assert_eq!(

@@ -7,6 +7,7 @@ use burn::prelude::Device;
 use mdrl_core::{
     Action, Body, BodyError, BodyErrorKind, ConfigError, ContinuousAction, DiscreteAction,
     FRAME_LEN, Frame, FrameStack, NoveltyMemory, Pose, Rng, fusion, reversal_penalty, reward,
+    visit_band,
 };
 
 use crate::ddpg::{self, DdpgAgent};
@@ -162,7 +163,17 @@ impl<B: Body> Trainer<B> {
             .map_err(|e| TrainError::Config(e.within("memory")))?;
         let mut stack = FrameStack::new(n).map_err(|e| TrainError::Config(e.within("memory")))?;
         let sensors = body.sense()?;
-        let frame = fusion::fuse(&sensors, &config.fusion);
+        let mut frame = fusion::fuse(&sensors, &config.fusion);
+        let novelty = NoveltyMemory::default();
+        visit_band::draw(
+            &mut frame,
+            &sensors,
+            body.pose(),
+            &novelty,
+            0,
+            &config.fusion,
+            &config.reward,
+        );
         stack.push(&frame);
         replay.push_first_frame(&frame);
         Ok(Self {
@@ -176,7 +187,7 @@ impl<B: Body> Trainer<B> {
             metrics: MetricAccumulator::default(),
             distance_m: 0.0,
             learning: true,
-            novelty: NoveltyMemory::default(),
+            novelty,
             previous_action: None,
             held_turn: None,
             committed_turn: None,
@@ -310,13 +321,26 @@ impl<B: Body> Trainer<B> {
 
         // s_t+1 and r_t (Algorithm 1, lines 35 to 37).
         let sensors = self.body.sense()?;
-        fusion::fuse_into(&sensors, &self.config.fusion, &mut self.frame);
         self.step += 1;
         let pose = self.body.pose();
+        let novelty_bonus = self.novelty.visit(pose, self.step, &self.config.reward);
+        if self.config.fusion.visit_rows > 0 && self.config.reward.novelty_bonus == 0.0 {
+            // The visit band needs the visits even where they earn nothing.
+            self.novelty.enter(pose, self.step, &self.config.reward);
+        }
+        fusion::fuse_into(&sensors, &self.config.fusion, &mut self.frame);
+        visit_band::draw(
+            &mut self.frame,
+            &sensors,
+            pose,
+            &self.novelty,
+            self.step,
+            &self.config.fusion,
+            &self.config.reward,
+        );
         // Eq. 6, plus the novelty bonus and the reversal penalty when the run turns them on
         // (both 0 in the paper's reward).
-        let reward = reward(sensors.ranges, action, collided, &self.config.reward)
-            + self.novelty.visit(pose, self.step, &self.config.reward)
+        let reward = reward(sensors.ranges, action, collided, &self.config.reward) + novelty_bonus
             - reversal_penalty(self.previous_action, action, &self.config.reward);
         self.previous_action = Some(action);
         self.stack.push(&self.frame);

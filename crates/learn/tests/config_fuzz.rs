@@ -86,11 +86,12 @@ fn set(config: &mut RunConfig, field: usize, v: f64) {
                 Algorithm::Dqn
             }
         }
+        42 => config.fusion.visit_rows = small(v, 100.0) as usize,
         _ => config.seed = small(v, u64::MAX as f64),
     }
 }
 
-const FIELDS: usize = 43;
+const FIELDS: usize = 44;
 
 fn run_config() -> impl Strategy<Value = RunConfig> {
     (

@@ -98,6 +98,79 @@ fn a_resumed_run_with_committed_turns_continues_exactly() {
     resumes_exactly(config);
 }
 
+#[test]
+fn a_resumed_run_with_the_visit_band_continues_exactly() {
+    // The band is drawn from the cells visited, which the checkpoint must carry even with the
+    // novelty bonus off.
+    let mut config = small("explore-dqn-visits-n8", "simple");
+    config.reward.novelty_bonus = 0.0;
+    resumes_exactly(config);
+}
+
+#[test]
+fn the_visit_band_replaces_the_top_rows_of_each_frame_and_nothing_else() {
+    // Two drives of the same random actions, with and without the band: below the band their
+    // states agree, and the band's rows, one value per column repeated down them, change as
+    // the body leaves floor behind.
+    let device = cpu_device();
+    let drive = |rows: usize| {
+        let mut config = small("explore-dqn-visits-n1", "simple");
+        config.fusion.visit_rows = rows;
+        config.steps = 300;
+        let mut trainer = Trainer::new(config, body("simple", 6), &device).unwrap();
+        trainer.set_learning(false);
+        trainer.set_exploration(Some(1.0));
+        let mut states = vec![trainer.observe().to_vec()];
+        while !trainer.is_finished() {
+            trainer.step(0.0).unwrap();
+            states.push(trainer.observe().to_vec());
+        }
+        states
+    };
+    let (banded, plain) = (drive(8), drive(0));
+    let band_len = 8 * mdrl_core::FRAME_WIDTH;
+    let mut differs = 0;
+    let mut bands = std::collections::HashSet::new();
+    for (b, p) in banded.iter().zip(&plain) {
+        assert_eq!(b[band_len..], p[band_len..]);
+        let band = &b[..band_len];
+        for row in band.chunks_exact(mdrl_core::FRAME_WIDTH) {
+            assert_eq!(row, &band[..mdrl_core::FRAME_WIDTH]);
+        }
+        // A share of four samples, in bytes.
+        assert!(
+            band.iter()
+                .all(|v| [0, 63, 127, 191, 255].contains(&((v * 255.0).round() as u8))),
+            "{band:?}"
+        );
+        differs += usize::from(band != &p[..band_len]);
+        bands.insert(
+            band.iter()
+                .map(|v| (v * 255.0).round() as u8)
+                .collect::<Vec<_>>(),
+        );
+    }
+    assert!(
+        differs > 150,
+        "the band is drawn: {differs} of 301 states differ"
+    );
+    assert!(
+        bands.len() > 50,
+        "it follows the drive: {} bands",
+        bands.len()
+    );
+    // Visited floor shows: some column reads less than all-new while the camera sees the way
+    // open past the farthest sample (a wall nearer than that lowers a column too).
+    let level = (mdrl_core::FRAME_HEIGHT / 2 - 1) * mdrl_core::FRAME_WIDTH;
+    let seen_stale = banded.iter().any(|state| {
+        (0..mdrl_core::FRAME_WIDTH).any(|u| state[u] < 0.99 && state[level + u] * 5.0 > 2.5)
+    });
+    assert!(
+        seen_stale,
+        "floor driven over shows somewhere with the way open"
+    );
+}
+
 /// How often a 400-step random drive in `simple` chose Forward right after a step that ended
 /// with a bumper pressed, and how many such steps there were.
 fn forward_after_contact(config: RunConfig) -> (usize, usize) {

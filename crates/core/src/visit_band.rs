@@ -1,0 +1,216 @@
+//! Where the body has been, drawn into the top rows of the fused frame: the visit band (our
+//! extension, off in the paper's presets; docs/DECISIONS.md, "The visit band").
+//!
+//! The novelty bonus (`crate::novelty`) pays for entering floor the body has not been on within
+//! its window, but a state made of depth frames cannot show which floor that is: the same view
+//! down a corridor is new the first time and stale the tenth, so Q can learn only the bonus's
+//! average over both, and a greedy policy repeats its own loops. The band makes the bonus
+//! observable. For each image column it looks along that column's ray at the floor points
+//! [`SAMPLE_DISTANCES_M`] away (no farther than the column's depth, so not through a wall) and
+//! writes the share of them that lie in novel cells: 255 where every one is new, 0 where none is
+//! or the way is blocked. The pose is the body's own (odometry on the robot), so the real robot
+//! draws the same band. Like the paper's fusion of the IR ranges (Algorithm 1), it is written
+//! into the image, so the networks keep their input shape and the frame stack its meaning.
+
+use crate::config::{CameraConfig, FusionConfig, RewardConfig};
+use crate::frame::{FRAME_HEIGHT, FRAME_WIDTH, Frame};
+use crate::kinematics::Pose;
+use crate::novelty::NoveltyMemory;
+use crate::sensors::RawSensors;
+
+/// How far along each column's ray the band looks, metres: one robot length to four, the floor
+/// the next few seconds of Forward would cover.
+pub const SAMPLE_DISTANCES_M: [f32; 4] = [0.5, 1.0, 1.5, 2.0];
+
+/// The row whose depth bounds how far a column can see: the one just above the image's centre,
+/// which looks level and so meets walls, not the floor.
+const LEVEL_ROW: usize = FRAME_HEIGHT / 2 - 1;
+
+/// Writes the visit band into the top `fusion.visit_rows` rows of `frame` (nothing when 0), for
+/// a body at `pose` after step `step` whose visits `memory` holds (cells and window as the
+/// novelty bonus has them, in `reward`). `sensors` are the readings `frame` was fused from.
+pub fn draw(
+    frame: &mut Frame,
+    sensors: &RawSensors,
+    pose: Pose,
+    memory: &NoveltyMemory,
+    step: u64,
+    fusion: &FusionConfig,
+    reward: &RewardConfig,
+) {
+    let rows = fusion.visit_rows;
+    if rows == 0 {
+        return;
+    }
+    let camera = CameraConfig::default();
+    // The camera's pinhole model (as mdrl-sim's depth camera has it): column u looks along a
+    // leftward slope a = (cx − (u + ½)) / fx in the body's frame.
+    let cx = FRAME_WIDTH as f32 * 0.5;
+    let fx = cx / (camera.horizontal_fov_deg.to_radians() * 0.5).tan();
+    let mut values = [0u8; FRAME_WIDTH];
+    let mut band = 0;
+    let mut band_end = fusion.band_columns[0];
+    for (u, value) in values.iter_mut().enumerate() {
+        while u >= band_end && band + 1 < fusion.band_columns.len() {
+            band += 1;
+            band_end += fusion.band_columns[band];
+        }
+        let slope = (cx - (u as f32 + 0.5)) / fx;
+        let along = (1.0 + slope * slope).sqrt();
+        let z = sensors.depth[LEVEL_ROW * FRAME_WIDTH + u];
+        // How far the ray is open: the camera's depth along it, or where the camera has no
+        // reading, nothing when the column's IR sensor or bumper shows something near, else
+        // beyond the farthest sample.
+        let open_m = if z > 0.0 {
+            z * along
+        } else if sensors.bumpers[band] || sensors.ranges[band] < fusion.threshold_m {
+            0.0
+        } else {
+            f32::INFINITY
+        };
+        let heading = pose.yaw + slope.atan();
+        let (sin, cos) = heading.sin_cos();
+        let novel = SAMPLE_DISTANCES_M
+            .iter()
+            .filter(|&&d| {
+                // A point within half a cell of the obstacle is counted as blocked.
+                d + reward.novelty_cell_m * 0.5 <= open_m
+                    && memory.is_novel_at(pose.x + cos * d, pose.y + sin * d, step, reward)
+            })
+            .count();
+        *value = (novel * usize::from(u8::MAX) / SAMPLE_DISTANCES_M.len()) as u8;
+    }
+    for row in frame
+        .as_bytes_mut()
+        .chunks_exact_mut(FRAME_WIDTH)
+        .take(rows)
+    {
+        row.copy_from_slice(&values);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::fusion::fuse;
+
+    fn fusion(rows: usize) -> FusionConfig {
+        FusionConfig {
+            visit_rows: rows,
+            ..FusionConfig::default()
+        }
+    }
+
+    fn reward() -> RewardConfig {
+        RewardConfig {
+            novelty_cell_m: 0.25,
+            novelty_window_steps: 100,
+            ..RewardConfig::default()
+        }
+    }
+
+    /// Open floor everywhere: every level pixel 4 m deep, ranges far.
+    fn open() -> RawSensors {
+        let mut sensors = RawSensors::blank([2.0; 3]);
+        sensors.depth = vec![4.0; FRAME_WIDTH * FRAME_HEIGHT];
+        sensors
+    }
+
+    fn band(frame: &Frame) -> &[u8] {
+        &frame.as_bytes()[..FRAME_WIDTH]
+    }
+
+    #[test]
+    fn off_it_changes_nothing() {
+        let sensors = open();
+        let mut frame = fuse(&sensors, &fusion(0));
+        let before = frame.clone();
+        draw(
+            &mut frame,
+            &sensors,
+            Pose::new(0.0, 0.0, 0.0),
+            &NoveltyMemory::default(),
+            1,
+            &fusion(0),
+            &reward(),
+        );
+        assert_eq!(frame, before);
+    }
+
+    #[test]
+    fn floor_ahead_already_driven_reads_zero_and_fresh_floor_to_the_side_reads_full() {
+        let reward = reward();
+        let mut memory = NoveltyMemory::default();
+        // Drove along the x axis from 0 to 2.5 m, then turned back to face +x at the start.
+        for (step, i) in (0..=10).enumerate() {
+            memory.enter(Pose::new(i as f32 * 0.25, 0.1, 0.0), step as u64, &reward);
+        }
+        let sensors = open();
+        let config = fusion(3);
+        let mut frame = fuse(&sensors, &config);
+        let below = frame.as_bytes()[3 * FRAME_WIDTH..].to_vec();
+        draw(
+            &mut frame,
+            &sensors,
+            Pose::new(0.0, 0.1, 0.0),
+            &memory,
+            11,
+            &config,
+            &reward,
+        );
+        let band = band(&frame);
+        // The centre columns look straight down the driven strip; the outer ones (±29°) reach
+        // 1 m to the side at 2 m, off the strip, for their far samples.
+        assert_eq!(band[39], 0, "{band:?}");
+        assert_eq!(band[40], 0, "{band:?}");
+        assert!(band[0] > 100 && band[79] > 100, "{band:?}");
+        // Every band row is the same, and the rows below are the fused frame's.
+        for row in 1..3 {
+            assert_eq!(&frame.as_bytes()[row * FRAME_WIDTH..][..FRAME_WIDTH], band);
+        }
+        assert_eq!(&frame.as_bytes()[3 * FRAME_WIDTH..], &below[..]);
+    }
+
+    #[test]
+    fn once_the_window_has_passed_the_floor_is_new_again() {
+        let reward = reward();
+        let mut memory = NoveltyMemory::default();
+        for (step, i) in (0..=10).enumerate() {
+            memory.enter(Pose::new(i as f32 * 0.25, 0.1, 0.0), step as u64, &reward);
+        }
+        let sensors = open();
+        let config = fusion(1);
+        let mut frame = fuse(&sensors, &config);
+        let pose = Pose::new(0.0, 0.1, 0.0);
+        draw(&mut frame, &sensors, pose, &memory, 111, &config, &reward);
+        assert_eq!(band(&frame)[40], 255, "all of it older than 100 steps");
+    }
+
+    #[test]
+    fn a_wall_near_ahead_blocks_the_samples_beyond_it() {
+        let reward = reward();
+        let memory = NoveltyMemory::default();
+        let mut sensors = open();
+        // A wall 0.8 m ahead: only the 0.5 m sample is open (0.5 + 0.125 ≤ 0.8).
+        sensors.depth.fill(0.8);
+        let config = fusion(2);
+        let mut frame = fuse(&sensors, &config);
+        let pose = Pose::new(0.0, 0.0, 0.0);
+        draw(&mut frame, &sensors, pose, &memory, 1, &config, &reward);
+        assert_eq!(band(&frame)[40], 63, "one of four samples is open and new");
+
+        // No camera reading and the centre IR sensor at 0.3 m: blocked; a bumper likewise.
+        sensors.depth.fill(0.0);
+        sensors.ranges = [2.0, 0.3, 2.0];
+        let mut frame = fuse(&sensors, &config);
+        draw(&mut frame, &sensors, pose, &memory, 1, &config, &reward);
+        assert_eq!(band(&frame)[40], 0);
+        assert_eq!(band(&frame)[0], 255, "the left band's sensor reads far");
+        sensors.ranges = [2.0; 3];
+        sensors.bumpers = [true, false, false];
+        let mut frame = fuse(&sensors, &config);
+        draw(&mut frame, &sensors, pose, &memory, 1, &config, &reward);
+        assert_eq!(band(&frame)[0], 0);
+        assert_eq!(band(&frame)[40], 255);
+    }
+}
