@@ -7,7 +7,9 @@ use std::time::Duration;
 
 use axum::Router;
 use axum::extract::DefaultBodyLimit;
+use axum::extract::Request;
 use axum::http::{StatusCode, Uri, header};
+use axum::middleware::Next;
 use axum::response::{IntoResponse, Response};
 use axum::routing::{get, post};
 use tower_http::services::{ServeDir, ServeFile};
@@ -21,6 +23,10 @@ use crate::state::AppState;
 
 /// The largest request body accepted (a run config is about 2 KB).
 pub const BODY_LIMIT_BYTES: usize = 64 * 1024;
+
+/// The longest request target (path and query) accepted; every route's fits in a few hundred
+/// bytes. Longer ones get 414 before any route or extractor sees them.
+pub const MAX_URI_BYTES: usize = 8 * 1024;
 
 /// How long any API request other than the event streams may take.
 pub const REQUEST_TIMEOUT: Duration = Duration::from_secs(30);
@@ -63,6 +69,7 @@ pub fn app(state: AppState) -> Router {
         .merge(stream)
         .merge(files)
         .fallback(not_found)
+        .layer(axum::middleware::from_fn(refuse_long_uris))
         .layer(axum::middleware::map_response(json_api_errors))
         .with_state(state)
 }
@@ -106,6 +113,23 @@ async fn json_api_errors(uri: Uri, response: Response) -> Response {
         }
     }
     answer
+}
+
+/// 414 for a request target over [`MAX_URI_BYTES`] (made JSON under `/api` by
+/// [`json_api_errors`]), so that no handler parses a query of any length.
+async fn refuse_long_uris(request: Request, next: Next) -> Response {
+    let length = request
+        .uri()
+        .path_and_query()
+        .map_or(0, |target| target.as_str().len());
+    if length > MAX_URI_BYTES {
+        return (
+            StatusCode::URI_TOO_LONG,
+            format!("the request target is {length} bytes, over the limit of {MAX_URI_BYTES}"),
+        )
+            .into_response();
+    }
+    next.run(request).await
 }
 
 /// Unknown paths: a JSON error under `/api`, plain text elsewhere.

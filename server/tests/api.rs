@@ -308,6 +308,13 @@ async fn every_api_error_is_json_even_the_ones_axum_answers_itself() {
                 .unwrap(),
             StatusCode::PAYLOAD_TOO_LARGE,
         ),
+        // A 100 KB query string: 414, before any route reads it.
+        (
+            Request::get(format!("/api/runs?q={}", "x".repeat(100 * 1024)))
+                .body(Body::empty())
+                .unwrap(),
+            StatusCode::URI_TOO_LONG,
+        ),
     ];
     for (request, want) in cases {
         let what = format!("{} {}", request.method(), request.uri());

@@ -10,6 +10,7 @@ use mdrl_core::{ConfigError, ContinuousAction, Rng};
 use serde::{Deserialize, Serialize};
 
 use crate::dqn::{trainable, unit_interval};
+use crate::grad_clip::clip_by_global_norm;
 use crate::init::seeded_init;
 use crate::networks::{Actor, ActorConfig, Critic, CriticConfig, state_input};
 use crate::replay::Batch;
@@ -31,6 +32,9 @@ pub struct DdpgConfig {
     pub tau: f32,
     /// σ of the Gaussian exploration noise added to each action component (0.2, the paper).
     pub noise_sigma: f32,
+    /// Clip the critic's and the actor's gradients each to this global L2 norm
+    /// (`crate::grad_clip`). 0, the default and every preset's, leaves them unclipped.
+    pub max_grad_norm: f32,
 }
 
 impl Default for DdpgConfig {
@@ -42,6 +46,7 @@ impl Default for DdpgConfig {
             batch_size: 64,
             tau: 0.005,
             noise_sigma: 0.2,
+            max_grad_norm: 0.0,
         }
     }
 }
@@ -61,6 +66,7 @@ impl DdpgConfig {
             }
         }
         crate::dqn::discount("gamma", self.gamma)?;
+        crate::dqn::max_grad_norm("max_grad_norm", self.max_grad_norm)?;
         unit_interval("tau", self.tau)?;
         if !(self.noise_sigma.is_finite() && self.noise_sigma >= 0.0) {
             return Err(ConfigError::new(
@@ -173,7 +179,8 @@ impl DdpgAgent {
             Reduction::Mean,
         );
         let critic_loss_value = critic_loss.clone().into_scalar::<f32>();
-        let grads = GradientsParams::from_grads(critic_loss.backward(), &self.critic);
+        let mut grads = GradientsParams::from_grads(critic_loss.backward(), &self.critic);
+        clip_by_global_norm(&self.critic, &mut grads, self.config.max_grad_norm);
         self.critic = self.critic_optimizer.step(
             self.config.critic_learning_rate,
             self.critic.clone(),
@@ -188,7 +195,8 @@ impl DdpgAgent {
             .mean()
             .neg();
         let actor_loss_value = actor_loss.clone().into_scalar::<f32>();
-        let grads = GradientsParams::from_grads(actor_loss.backward(), &self.actor);
+        let mut grads = GradientsParams::from_grads(actor_loss.backward(), &self.actor);
+        clip_by_global_norm(&self.actor, &mut grads, self.config.max_grad_norm);
         self.actor =
             self.actor_optimizer
                 .step(self.config.actor_learning_rate, self.actor.clone(), grads);

@@ -8,6 +8,7 @@ use burn::prelude::*;
 use mdrl_core::{ConfigError, DiscreteAction, Rng};
 use serde::{Deserialize, Serialize};
 
+use crate::grad_clip::clip_by_global_norm;
 use crate::init::seeded_init;
 use crate::networks::{DqnNet, DqnNetConfig, state_input};
 use crate::replay::Batch;
@@ -49,6 +50,9 @@ pub struct DqnConfig {
     /// estimates overrates actions, and here two of the three actions turn, so plain targets
     /// overrate turning. Off in the paper's presets; one more forward pass per update.
     pub double: bool,
+    /// Clip each update's gradient to this global L2 norm (`crate::grad_clip`; SB3's DQN
+    /// uses 10). 0, the default and every preset's, leaves it unclipped.
+    pub max_grad_norm: f32,
 }
 
 impl Default for DqnConfig {
@@ -63,6 +67,7 @@ impl Default for DqnConfig {
             epsilon_anneal_steps: 50_000,
             loss: TdLoss::Mse,
             double: false,
+            max_grad_norm: 0.0,
         }
     }
 }
@@ -86,6 +91,7 @@ impl DqnConfig {
                 format!("must be from 1 to 4096, got {}", self.batch_size),
             ));
         }
+        max_grad_norm("max_grad_norm", self.max_grad_norm)?;
         Ok(())
     }
 
@@ -97,6 +103,18 @@ impl DqnConfig {
             self.epsilon_anneal_steps,
             step,
         )
+    }
+}
+
+/// A gradient-norm bound: 0 (off) or a positive, finite norm.
+pub(crate) fn max_grad_norm(field: &str, value: f32) -> Result<(), ConfigError> {
+    if value.is_finite() && value >= 0.0 {
+        Ok(())
+    } else {
+        Err(ConfigError::new(
+            field,
+            format!("must be 0 (no clipping) or a positive norm, got {value}"),
+        ))
     }
 }
 
@@ -220,7 +238,8 @@ impl DqnAgent {
             }
         };
         let loss_value = loss.clone().into_scalar::<f32>();
-        let grads = GradientsParams::from_grads(loss.backward(), &self.online);
+        let mut grads = GradientsParams::from_grads(loss.backward(), &self.online);
+        clip_by_global_norm(&self.online, &mut grads, self.config.max_grad_norm);
         self.online = self
             .optimizer
             .step(self.config.learning_rate, self.online.clone(), grads);

@@ -13,6 +13,7 @@ pub mod ddpg;
 pub mod dqn;
 pub mod fast_conv;
 pub mod fused_adam;
+pub mod grad_clip;
 pub mod init;
 #[cfg(feature = "fs")]
 pub mod job;

@@ -500,3 +500,33 @@ fn a_checkpoint_whose_replay_does_not_fit_its_config_is_refused() {
         "{error}"
     );
 }
+
+#[test]
+fn a_gradient_norm_bound_holds_the_network_back() {
+    // 120 steps of dqn-n8 with one update a step from step 40: unclipped, the Q values of a fixed
+    // state move; with the gradient cut to a norm of 1e-9 (each weight's share far under Adam's
+    // ε of 1e-8) they barely do. Without the clipping wired into the update both would move alike.
+    let device = cpu_device();
+    let outputs = |max_grad_norm: f32, learn: bool| {
+        let mut config = small("dqn-n8", "simple");
+        config.dqn.max_grad_norm = max_grad_norm;
+        let mut trainer = Trainer::new(config, body("simple", 5), &device).unwrap();
+        trainer.set_learning(learn);
+        while !trainer.is_finished() {
+            trainer.step(0.0).unwrap();
+        }
+        let policy = mdrl_learn::Policy::from_agent(trainer.agent(), header(), &device);
+        policy.act(&vec![0.5; 8 * 4800]).unwrap().1.values()
+    };
+    let initial = outputs(0.0, false);
+    let moved = |q: Vec<f32>| {
+        q.iter()
+            .zip(&initial)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0f32, f32::max)
+    };
+    let free = moved(outputs(0.0, true));
+    let held = moved(outputs(1e-9, true));
+    assert!(free > 1e-3, "unclipped, Q moves: {free}");
+    assert!(held < free / 20.0, "clipped, it barely does: {held} against {free}");
+}
