@@ -308,9 +308,10 @@ async fn every_api_error_is_json_even_the_ones_axum_answers_itself() {
                 .unwrap(),
             StatusCode::PAYLOAD_TOO_LARGE,
         ),
-        // A 100 KB query string: 414, before any route reads it.
+        // A 20 KB query string: 414, before any route reads it (a real socket's 100 KB one is
+        // in listen.rs: `http` cannot hold a URI that long in-process).
         (
-            Request::get(format!("/api/runs?q={}", "x".repeat(100 * 1024)))
+            Request::get(format!("/api/runs?q={}", "x".repeat(20 * 1024)))
                 .body(Body::empty())
                 .unwrap(),
             StatusCode::URI_TOO_LONG,

@@ -94,3 +94,39 @@ async fn past_the_connection_limit_a_connection_waits_for_a_free_slot() {
     .unwrap();
     assert!(answer.starts_with("HTTP/1.1 200"), "{answer}");
 }
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn request_targets_over_the_limit_get_414_over_a_real_socket() {
+    let data = TempDir::new("listen-uri");
+    let addr = start(&data.0, Limits::default()).await;
+    let answers = tokio::task::spawn_blocking(move || {
+        [20 * 1024, 100 * 1024].map(|len| {
+            let mut stream = TcpStream::connect(addr).unwrap();
+            stream
+                .set_read_timeout(Some(Duration::from_secs(20)))
+                .unwrap();
+            let request = format!(
+                "GET /api/runs?q={} HTTP/1.1\r\nHost: test\r\nConnection: close\r\n\r\n",
+                "x".repeat(len)
+            );
+            stream.write_all(request.as_bytes()).unwrap();
+            let mut answer = String::new();
+            let _ = stream.read_to_string(&mut answer);
+            answer
+        })
+    })
+    .await
+    .unwrap();
+    // Under 64 KiB the app answers, in JSON; over it hyper refuses the request line itself
+    // (the `http` crate holds no longer URI), with the same status.
+    assert!(answers[0].starts_with("HTTP/1.1 414"), "{}", answers[0]);
+    assert!(answers[0].contains("\"error\""), "{}", answers[0]);
+    assert!(answers[1].starts_with("HTTP/1.1 414"), "{}", answers[1]);
+    assert_eq!(
+        health(addr, Duration::from_secs(20))
+            .unwrap()
+            .lines()
+            .next(),
+        Some("HTTP/1.1 200 OK")
+    );
+}
