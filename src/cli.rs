@@ -119,6 +119,10 @@ pub struct EmulateArgs {
     /// Local TCP port serving the depth frames (0: any free port; the log names it).
     #[arg(long, default_value_t = 0)]
     pub depth_port: u16,
+    /// How much the encoders overstate each turn, as a real base's scrubbing wheels do (0.05:
+    /// a 90° turn counts as 94.5°); the gyro reads the true heading. 0 to 1.
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+    pub turn_slip: f64,
 }
 
 #[derive(Debug, clap::Args)]

@@ -62,12 +62,19 @@ pub fn run(args: EmulateArgs) -> Result<(), String> {
             args.battery
         ));
     }
+    if !(0.0..=1.0).contains(&args.turn_slip) {
+        return Err(format!(
+            "--turn-slip: {} is not a share of the turn (0 to 1)",
+            args.turn_slip
+        ));
+    }
     let mut base = KobukiEmulator::new(BatteryModel {
         initial_v: args.battery,
         drain_v_per_s: args.drain,
         charge_v_per_s: args.charge_rate,
         full_v: BATTERY_FULL_V,
-    });
+    })
+    .with_turn_slip(args.turn_slip);
     let mut arduino = ArduinoEmulator::default();
     let mut kobuki_pty = Pty::open(Duration::ZERO).map_err(|e| format!("opening a pty: {e}"))?;
     let mut ir_pty = Pty::open(Duration::ZERO).map_err(|e| format!("opening a pty: {e}"))?;

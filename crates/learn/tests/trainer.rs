@@ -528,5 +528,8 @@ fn a_gradient_norm_bound_holds_the_network_back() {
     let free = moved(outputs(0.0, true));
     let held = moved(outputs(1e-9, true));
     assert!(free > 1e-3, "unclipped, Q moves: {free}");
-    assert!(held < free / 20.0, "clipped, it barely does: {held} against {free}");
+    assert!(
+        held < free / 20.0,
+        "clipped, it barely does: {held} against {free}"
+    );
 }

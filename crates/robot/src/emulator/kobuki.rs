@@ -8,7 +8,12 @@
 //! means as a [`Twist`], drives its robot, and reports back what really happened through
 //! [`KobukiEmulator::advance`]: how far each wheel rolled (less than commanded when the robot was
 //! blocked) and whether it touched something. [`KobukiEmulator::feedback_frame`] then encodes
-//! the base's 50 Hz feedback: encoders, bumpers, battery and charger.
+//! the base's 50 Hz feedback: encoders, bumpers, battery and charger, and the gyro's heading
+//! (the inertia packet), which reads the true heading relative to where the base was powered on.
+//!
+//! A real base's wheels scrub when it turns, so its encoders overstate the turn; the gyro does
+//! not (kobuki_core takes the heading from it for this reason). [`KobukiEmulator::with_turn_slip`]
+//! models that: the encoders' share of a step's turn is `1 + slip` times the true one.
 
 use std::time::Duration;
 
@@ -16,7 +21,7 @@ use mdrl_core::Twist;
 
 use crate::kobuki::command::{BaseControl, Command, CommandError, decode_commands};
 use crate::kobuki::feedback::{
-    BATTERY_DANGEROUS_V, BATTERY_FULL_V, Bumpers, Charger, Cliffs, CoreSensors, Feedback,
+    BATTERY_DANGEROUS_V, BATTERY_FULL_V, Bumpers, Charger, Cliffs, CoreSensors, Feedback, Inertia,
     WheelDrops,
 };
 use crate::kobuki::frame::{FrameError, FrameParser};
@@ -88,6 +93,10 @@ pub struct KobukiEmulator {
     bumpers: Bumpers,
     wheel_drops: WheelDrops,
     cliffs: Cliffs,
+    /// The true heading turned since power-on, radians (what the gyro reads).
+    heading_rad: f64,
+    /// How much the encoders overstate a turn (0: not at all).
+    turn_slip: f64,
 }
 
 impl Default for KobukiEmulator {
@@ -113,7 +122,16 @@ impl KobukiEmulator {
             bumpers: Bumpers::default(),
             wheel_drops: WheelDrops::default(),
             cliffs: Cliffs::default(),
+            heading_rad: 0.0,
+            turn_slip: 0.0,
         }
+    }
+
+    /// The same base with wheels that scrub: its encoders count `1 + slip` times each step's
+    /// true turn (0.05: a 90° turn reads as 94.5°), while the gyro reads the true one.
+    pub fn with_turn_slip(mut self, slip: f64) -> Self {
+        self.turn_slip = slip;
+        self
     }
 
     /// Takes bytes the host wrote to the base.
@@ -163,8 +181,12 @@ impl KobukiEmulator {
     /// battery.
     pub fn advance(&mut self, dt: Duration, travel: WheelTravel) {
         self.elapsed += dt;
-        self.left_ticks += travel.left_m * TICKS_PER_METRE;
-        self.right_ticks += travel.right_m * TICKS_PER_METRE;
+        let separation = crate::kobuki::command::WHEEL_SEPARATION_M as f64;
+        self.heading_rad += (travel.right_m - travel.left_m) / separation;
+        let rolled = (travel.left_m + travel.right_m) / 2.0;
+        let turned = (travel.right_m - travel.left_m) / 2.0 * (1.0 + self.turn_slip);
+        self.left_ticks += (rolled - turned) * TICKS_PER_METRE;
+        self.right_ticks += (rolled + turned) * TICKS_PER_METRE;
         let seconds = dt.as_secs_f32();
         self.battery_v = match self.power {
             PowerSource::Battery => {
@@ -241,10 +263,23 @@ impl KobukiEmulator {
         }
     }
 
-    /// The feedback frame the base would send now (core sensors only), to write to the host.
+    /// The gyro as it reads now: the heading since power-on, in hundredths of a degree within
+    /// ±180°, and no rate or acceleration (the host reads only the heading).
+    pub fn inertia(&self) -> Inertia {
+        use core::f64::consts::{PI, TAU};
+        let degrees = ((self.heading_rad + PI).rem_euclid(TAU) - PI).to_degrees();
+        Inertia {
+            angle_centideg: (degrees * 100.0).round().clamp(-18_000.0, 18_000.0) as i16,
+            ..Inertia::default()
+        }
+    }
+
+    /// The feedback frame the base would send now (core sensors and the gyro), to write to the
+    /// host.
     pub fn feedback_frame(&self) -> Vec<u8> {
         Feedback {
             core: Some(self.core_sensors()),
+            inertia: Some(self.inertia()),
             ..Feedback::default()
         }
         .frame()
@@ -345,6 +380,58 @@ mod tests {
         assert!((pose.yaw - 1.58).abs() < 1e-2, "{pose:?}");
         let core = host_reads(&base.feedback_frame());
         assert_eq!(core.time_stamp_ms, 279 * 20);
+    }
+
+    #[test]
+    fn with_scrubbing_wheels_the_gyro_keeps_the_host_on_the_true_path() {
+        // A square of 1 m sides turned in place at 1 rad/s, by a base whose encoders overstate
+        // each turn by 5 %: the host's pose (wheels for distance, the gyro for heading) stays on
+        // the true square; the same encoders without the gyro end far off it.
+        let dt = Duration::from_millis(20);
+        let mut base = KobukiEmulator::default().with_turn_slip(0.05);
+        let mut host = crate::kobuki::host::KobukiHost::new(mdrl_core::Pose::new(0.0, 0.0, 0.0));
+        let mut wheels_only = Odometry::default();
+        let mut now = Duration::ZERO;
+        let mut read = |base: &KobukiEmulator, host: &mut crate::kobuki::host::KobukiHost| {
+            now += dt;
+            let frame = base.feedback_frame();
+            host.receive(now, &frame);
+            let core = host_reads_core(&frame);
+            wheels_only.update(core.left_encoder, core.right_encoder);
+        };
+        read(&base, &mut host);
+        for _ in 0..4 {
+            // 1 m forward, then a quarter turn (π/2 rad at 1 rad/s is 78.5 steps of 20 ms).
+            for (twist, steps) in [(Twist::new(0.25, 0.0), 200), (Twist::new(0.0, 1.0), 78)] {
+                for _ in 0..steps {
+                    base.advance(dt, wheel_travel(twist, dt));
+                    read(&base, &mut host);
+                }
+            }
+            let rest = core::f64::consts::FRAC_PI_2 - 78.0 * 0.02;
+            base.advance(dt, wheel_travel(Twist::new(0.0, (rest / 0.02) as f32), dt));
+            read(&base, &mut host);
+        }
+        let fused = host.pose();
+        assert!(
+            fused.x.abs() < 0.02 && fused.y.abs() < 0.02,
+            "back at the start: {fused:?}"
+        );
+        assert!(fused.yaw.abs() < 0.01, "{fused:?}");
+        let drifted = wheels_only.pose();
+        assert!(
+            (drifted.x.powi(2) + drifted.y.powi(2)).sqrt() > 0.2 && drifted.yaw.abs() > 0.25,
+            "without the gyro the 5 % slip shows: {drifted:?}"
+        );
+    }
+
+    /// The core sensors of a frame that may carry other packets too.
+    fn host_reads_core(frame: &[u8]) -> CoreSensors {
+        let payloads: Vec<_> = FrameParser::new().feed(frame).collect();
+        Feedback::decode(payloads[0].as_ref().expect("a good frame"))
+            .unwrap()
+            .core
+            .expect("core sensors")
     }
 
     #[test]

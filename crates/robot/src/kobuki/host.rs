@@ -78,9 +78,16 @@ impl KobukiHost {
             };
             match Feedback::decode(&payload) {
                 Ok(Feedback {
-                    core: Some(core), ..
+                    core: Some(core),
+                    inertia,
+                    ..
                 }) => {
-                    self.odometry.update(core.left_encoder, core.right_encoder);
+                    let gyro = inertia.map(|i| f64::from(i.angle_centideg) / 100.0);
+                    self.odometry.update_with_gyro(
+                        core.left_encoder,
+                        core.right_encoder,
+                        gyro.map(f64::to_radians),
+                    );
                     self.bumped |= core.any_bumper();
                     self.latest = Some(core);
                     self.last_feedback_at = Some(now);

@@ -1,6 +1,11 @@
-//! Wheel odometry from the Kobuki's encoder ticks (KOBUKI.md "Odometry"): the real robot's
+//! Odometry from the Kobuki's encoder ticks and gyro (KOBUKI.md "Odometry"): the real robot's
 //! [`Body::pose`](mdrl_core::Body::pose) (SPEC section 10), the counterpart of the simulator's
 //! ground truth.
+//!
+//! The distance comes from the wheels, the heading from the gyro where the base sends it, as
+//! kobuki_core does: wheels scrub when the base turns, so encoder yaw overstates each turn and
+//! drifts most when turning in place, which these policies do a lot. The gyro's angle is relative
+//! to where the base was powered on, so its first reading sets the offset to the odometry's yaw.
 //!
 //! The encoders are free-running u16 counters that wrap; a step's motion is
 //! `current.wrapping_sub(last) as i16` ticks, right as long as a wheel moves less than half the
@@ -43,6 +48,8 @@ pub struct Odometry {
     yaw: f64,
     last: Option<(u16, u16)>,
     wheel_separation_m: f64,
+    /// The odometry's yaw minus the gyro's angle, set by the first gyro reading.
+    gyro_offset: Option<f64>,
 }
 
 impl Default for Odometry {
@@ -60,28 +67,49 @@ impl Odometry {
             yaw: pose.yaw as f64,
             last: None,
             wheel_separation_m: WHEEL_SEPARATION_M as f64,
+            gyro_offset: None,
         }
     }
 
     /// Feeds one reading of the left and right encoders and returns how far each wheel moved
     /// since the previous one (zero for the first).
+    /// Wheels only: the heading from the encoders too.
     pub fn update(&mut self, left: u16, right: u16) -> WheelTravel {
-        let Some((last_left, last_right)) = self.last.replace((left, right)) else {
+        self.update_with_gyro(left, right, None)
+    }
+
+    /// [`Odometry::update`] with the gyro's angle of the same feedback frame (radians,
+    /// counter-clockwise, from where the base was powered on), which then gives the heading.
+    pub fn update_with_gyro(
+        &mut self,
+        left: u16,
+        right: u16,
+        gyro_rad: Option<f64>,
+    ) -> WheelTravel {
+        let last = self.last.replace((left, right));
+        let gyro_yaw = gyro_rad.map(|angle| {
+            let offset = *self.gyro_offset.get_or_insert(self.yaw - angle);
+            wrap(angle + offset)
+        });
+        let Some((last_left, last_right)) = last else {
             return WheelTravel::default();
         };
         let travel = WheelTravel {
             left_m: tick_delta(last_left, left) as f64 * METRES_PER_TICK,
             right_m: tick_delta(last_right, right) as f64 * METRES_PER_TICK,
         };
-        self.integrate(travel);
+        let turn = match gyro_yaw {
+            Some(yaw) => wrap(yaw - self.yaw),
+            None => (travel.right_m - travel.left_m) / self.wheel_separation_m,
+        };
+        self.integrate(travel, turn);
         travel
     }
 
-    /// Moves the pose by one step of wheel travel: a straight segment along the mean heading
-    /// of the step (second-order in the turn, exact for a straight or a spin).
-    fn integrate(&mut self, travel: WheelTravel) {
+    /// Moves the pose by one step of wheel travel turning by `turn`: a straight segment along
+    /// the mean heading of the step (second-order in the turn, exact for a straight or a spin).
+    fn integrate(&mut self, travel: WheelTravel, turn: f64) {
         let distance = (travel.left_m + travel.right_m) / 2.0;
-        let turn = (travel.right_m - travel.left_m) / self.wheel_separation_m;
         let heading = self.yaw + turn / 2.0;
         self.x += distance * heading.cos();
         self.y += distance * heading.sin();
@@ -93,8 +121,8 @@ impl Odometry {
         Pose::new(self.x as f32, self.y as f32, self.yaw as f32)
     }
 
-    /// Puts the robot at `pose` (a checkpoint's) and forgets the last encoder reading, so the
-    /// next one only sets the reference again.
+    /// Puts the robot at `pose` (a checkpoint's) and forgets the last encoder reading and the
+    /// gyro's offset, so the next readings only set the references again.
     pub fn reset(&mut self, pose: Pose) {
         *self = Self::new(pose);
     }
@@ -121,7 +149,7 @@ fn wrap(angle: f64) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use core::f64::consts::PI;
+    use core::f64::consts::{FRAC_PI_2, PI};
 
     fn ticks(metres: f64) -> i32 {
         (metres * TICKS_PER_METRE).round() as i32
@@ -215,6 +243,38 @@ mod tests {
             (pose.yaw.abs() - core::f32::consts::PI).abs() < 1e-3,
             "{pose:?}"
         );
+    }
+
+    #[test]
+    fn with_a_gyro_the_heading_is_the_gyros_from_where_the_odometry_began() {
+        // Starts facing +y (a checkpoint's pose) while the gyro, powered on elsewhere, reads
+        // 0.3 rad; the encoders claim a turn the gyro does not see.
+        let mut odo = Odometry::new(Pose::new(0.0, 0.0, FRAC_PI_2 as f32));
+        odo.update_with_gyro(0, 0, Some(0.3));
+        // Wheels: 0.1 m of spin each way (a 0.87 rad turn by the encoders); the gyro says 0.5.
+        let spin = (0.1 * TICKS_PER_METRE).round() as u16;
+        odo.update_with_gyro(0u16.wrapping_sub(spin), spin, Some(0.8));
+        assert!(
+            (odo.pose().yaw as f64 - (FRAC_PI_2 + 0.5)).abs() < 1e-6,
+            "{:?}",
+            odo.pose()
+        );
+        // Then 1 m straight on: along the gyro's heading.
+        let metre = (TICKS_PER_METRE).round() as u16;
+        odo.update_with_gyro(
+            0u16.wrapping_sub(spin).wrapping_add(metre),
+            spin.wrapping_add(metre),
+            Some(0.8),
+        );
+        let pose = odo.pose();
+        let heading = FRAC_PI_2 + 0.5;
+        assert!((pose.x as f64 - heading.cos()).abs() < 1e-3, "{pose:?}");
+        assert!((pose.y as f64 - heading.sin()).abs() < 1e-3, "{pose:?}");
+        // A reset forgets the offset: the gyro's next reading is the new pose's heading.
+        odo.reset(Pose::new(0.0, 0.0, 0.0));
+        odo.update_with_gyro(0, 0, Some(2.0));
+        odo.update_with_gyro(0, 0, Some(2.1));
+        assert!((odo.pose().yaw - 0.1).abs() < 1e-6);
     }
 
     #[test]
