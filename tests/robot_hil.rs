@@ -400,6 +400,20 @@ fn a_low_battery_pauses_with_a_checkpoint_and_the_charger_resumes_the_same_learn
     assert!(t(&moving) > t(&resumed));
     rig.robot.terminate();
     assert!(rig.robot.wait_exit().success());
+    // The frames before the pause and after it are two streams: the replay marks one break
+    // (the robot stood while it charged), so no transition pairs the two.
+    let bytes = std::fs::read(run.join("checkpoint.bin")).unwrap();
+    let container =
+        mdrl_learn::container::Container::from_bytes(&bytes, &mdrl_learn::checkpoint::CHECKPOINT)
+            .unwrap();
+    let replay = mdrl_learn::Replay::from_bytes(container.get("replay").unwrap()).unwrap();
+    let breaks = (0..replay.len())
+        .filter(|&i| {
+            let (action, _) = replay.action_reward(replay.absolute_index(i));
+            action[0].is_nan()
+        })
+        .count();
+    assert_eq!(breaks, 1, "one break, at the resume");
 }
 
 #[test]

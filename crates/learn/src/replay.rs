@@ -10,8 +10,16 @@
 //!
 //! 50,000 transitions with n = 8 take 50,008 × 4,800 bytes ≈ 0.24 GB, where stacked f32 states
 //! for s and s′ would take about 15 GB.
+//!
+//! The stream can break: a robot resumed from a checkpoint, or driving again after a battery
+//! pause, sees a world that moved on without it. [`Replay::push_break`] marks that place, so no
+//! transition pairs a frame from before with one from after, and no state stacks both.
 
 use mdrl_core::{ConfigError, FRAME_LEN, Frame, MAX_STACK_FRAMES, Rng};
+
+/// The action stored for a break in the stream ([`Replay::push_break`]): no agent's action is
+/// NaN, and the replay's bytes keep it as it is.
+pub const BREAK_ACTION: [f32; 2] = [f32::NAN, f32::NAN];
 
 /// The replay memory.
 #[derive(Debug, Clone, PartialEq)]
@@ -129,6 +137,20 @@ impl Replay {
         self.store_frame(next_frame);
     }
 
+    /// Marks a break in the stream: `frame` is the first of a new one (the robot resumed from a
+    /// checkpoint, or drove again after a battery pause, and the world moved meanwhile). It is
+    /// stored as a transition with [`BREAK_ACTION`], which [`Replay::sample`] never draws, and
+    /// a state whose frames reach back across it repeats `frame` instead, as the stream's very
+    /// first frame is repeated (`stack_of`).
+    pub fn push_break(&mut self, frame: &Frame) {
+        self.push(BREAK_ACTION, 0.0, frame);
+    }
+
+    /// Whether absolute transition `k` is a break, not a move (false once it has fallen out).
+    fn is_break(&self, k: u64) -> bool {
+        k >= self.oldest() && k < self.transitions() && self.action_reward(k).0[0].is_nan()
+    }
+
     /// The absolute index of the oldest transition still stored.
     fn oldest(&self) -> u64 {
         self.transitions().saturating_sub(self.capacity as u64)
@@ -145,9 +167,17 @@ impl Replay {
     }
 
     /// The frames of the state whose newest frame is `newest`, newest first, with the start-up
-    /// fill: indices before 0 repeat frame 0.
+    /// fill: indices before 0 repeat frame 0, and indices before a break (`push_break`) repeat
+    /// the break's frame.
     pub fn stack_of(&self, newest: u64) -> impl Iterator<Item = &[u8]> + '_ {
-        (0..self.stack as u64).map(move |age| self.frame(newest.saturating_sub(age)))
+        // The first frame of the stream this state belongs to, within its window: transition
+        // i − 1 made frame i, so a break there starts the stream at i.
+        let window_start = newest.saturating_sub(self.stack as u64 - 1);
+        let floor = (window_start.max(1)..=newest)
+            .rev()
+            .find(|&i| self.is_break(i - 1))
+            .unwrap_or(0);
+        (0..self.stack as u64).map(move |age| self.frame(newest.saturating_sub(age).max(floor)))
     }
 
     /// Writes the state and next state of transition `k` (absolute index) normalised into
@@ -186,7 +216,15 @@ impl Replay {
         batch.size = size;
         let len = self.len() as u32;
         for b in 0..size {
-            let k = self.absolute_index(rng.below(len) as usize);
+            let mut k = self.absolute_index(rng.below(len) as usize);
+            // A break is no move: draw again (a bounded number of times, for a memory of
+            // breaks alone, which no run reaches learning with).
+            for _ in 0..64 {
+                if !self.is_break(k) {
+                    break;
+                }
+                k = self.absolute_index(rng.below(len) as usize);
+            }
             let range = b * per_state..(b + 1) * per_state;
             self.write_transition(
                 k,
@@ -326,6 +364,58 @@ mod tests {
             replay.push([k as f32, 0.0], k as f32 * 0.5, &frame(k + 1));
         }
         replay
+    }
+
+    #[test]
+    fn a_break_is_never_sampled_and_no_state_stacks_across_it() {
+        // Frames 0..=10, a break whose first frame is 11, then frames 12..=20.
+        let (capacity, n) = (50, 4);
+        let mut replay = filled(capacity, n, 10);
+        replay.push_break(&frame(11));
+        for k in 11..20 {
+            replay.push([k as f32, 0.0], 1.0, &frame(k + 1));
+        }
+        let round_trip = Replay::from_bytes(&replay.to_bytes()).unwrap();
+        for replay in [&replay, &round_trip] {
+            let stack =
+                |newest: u64| -> Vec<u8> { replay.stack_of(newest).map(|f| f[0]).collect() };
+            assert_eq!(
+                stack(12),
+                vec![12, 11, 11, 11],
+                "the new stream's start repeats"
+            );
+            assert_eq!(stack(10), vec![10, 9, 8, 7], "the old stream is as it was");
+            assert_eq!(stack(14), vec![14, 13, 12, 11]);
+            assert_eq!(stack(15), vec![15, 14, 13, 12]);
+            let mut rng = Rng::new(3);
+            let mut batch = Batch::default();
+            replay.sample(&mut rng, 2_000, &mut batch);
+            assert!(
+                batch.actions.iter().all(|a| !a[0].is_nan()),
+                "the break is never drawn"
+            );
+            let drawn: std::collections::HashSet<i64> =
+                batch.actions.iter().map(|a| a[0] as i64).collect();
+            assert_eq!(drawn.len(), 19, "every other transition is");
+            // No s′ stacks frame 10 with frame 11: the move into the break is the break itself.
+            let per_state = n * FRAME_LEN;
+            for (s, next) in batch
+                .states
+                .chunks_exact(per_state)
+                .zip(batch.next_states.chunks_exact(per_state))
+            {
+                for state in [s, next] {
+                    let firsts: Vec<u8> = state
+                        .chunks_exact(FRAME_LEN)
+                        .map(|f| (f[0] * 255.0).round() as u8)
+                        .collect();
+                    assert!(
+                        !(firsts.contains(&10) && firsts.contains(&11)),
+                        "{firsts:?}"
+                    );
+                }
+            }
+        }
     }
 
     #[test]

@@ -279,6 +279,34 @@ impl<B: Body> Trainer<B> {
         self.step_with(outputs, now_s)
     }
 
+    /// Starts a new stream of frames after a break: the robot resumed from a checkpoint, or
+    /// drives again after a battery pause, in a world that moved on meanwhile. It senses anew,
+    /// fills the short-term memory with that one frame (as at the start of a run), forgets the
+    /// last action and any held or committed turn, and marks the replay so that no transition
+    /// pairs a frame from before with one from after (`Replay::push_break`). No step is taken
+    /// or counted.
+    pub fn restart_stream(&mut self) -> Result<(), BodyError> {
+        let sensors = self.body.sense()?;
+        fusion::fuse_into(&sensors, &self.config.fusion, &mut self.frame);
+        visit_band::draw(
+            &mut self.frame,
+            &sensors,
+            self.body.pose(),
+            &self.novelty,
+            self.step,
+            &self.config.fusion,
+            &self.config.reward,
+        );
+        self.stack = FrameStack::new(self.config.memory.stack_frames)
+            .expect("the run's memory size was checked when it started");
+        self.stack.push(&self.frame);
+        self.replay.push_break(&self.frame);
+        self.previous_action = None;
+        self.held_turn = None;
+        self.committed_turn = None;
+        Ok(())
+    }
+
     /// s_t, the state the next step acts on (`[n, 60, 80]` floats, newest frame first), for a
     /// policy that runs apart from the trainer: the browser's WebGPU forward pass, which reads
     /// its result back asynchronously, then hands it to [`Trainer::step_with`].

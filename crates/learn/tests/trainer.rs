@@ -533,3 +533,32 @@ fn a_gradient_norm_bound_holds_the_network_back() {
         "clipped, it barely does: {held} against {free}"
     );
 }
+
+#[test]
+fn a_restarted_stream_starts_a_fresh_memory_and_learns_on_without_crossing_the_break() {
+    let device = cpu_device();
+    let mut config = small("explore-dqn-n5", "simple");
+    config.steps = 200;
+    let mut trainer = Trainer::new(config, body("simple", 8), &device).unwrap();
+    for _ in 0..100 {
+        trainer.step(0.0).unwrap();
+    }
+    let before = trainer.replay().len();
+    trainer.restart_stream().unwrap();
+    assert_eq!(trainer.steps(), 100, "no step is counted");
+    assert_eq!(trainer.replay().len(), before + 1, "the break is stored");
+    let frames: Vec<_> = trainer.frame_stack().newest_first().cloned().collect();
+    assert!(
+        frames.iter().all(|f| *f == frames[0]),
+        "the short-term memory holds the new frame alone"
+    );
+    let (action, _) = trainer
+        .replay()
+        .action_reward(trainer.replay().absolute_index(before));
+    assert!(action[0].is_nan(), "marked as a break: {action:?}");
+    while !trainer.is_finished() {
+        let report = trainer.step(0.0).unwrap();
+        assert!(report.td_loss.is_none_or(f32::is_finite));
+    }
+    assert_eq!(trainer.steps(), 200);
+}

@@ -253,11 +253,17 @@ pub fn resume_job(path: &Path, body: KobukiBody) -> Result<Job<KobukiBody>, RunE
         )));
     }
     let mut body = Some(body);
-    Job::resume(path, |_| {
+    let mut job = Job::resume(path, |_| {
         body.take()
             .ok_or_else(|| JobError::Config(ConfigError::new("body", "made once")))
     })
-    .map_err(|e| job_error("resume")(&e))
+    .map_err(|e| job_error("resume")(&e))?;
+    // The checkpoint's frames are of a world the robot may since have left (it was carried,
+    // or charged elsewhere): the stream starts again from what it senses now.
+    job.trainer_mut()
+        .restart_stream()
+        .map_err(|e| bad(&format!("sensing after the resume: {e}")))?;
+    Ok(job)
 }
 
 /// What the owner of a [`ControlLoop`] sees and decides. Every method but
@@ -427,6 +433,12 @@ impl ControlLoop {
             if let BatteryEvent::Resume { volts, charged } =
                 self.guard.update(self.started.elapsed(), &core)
             {
+                // The robot stood while it charged (or was moved to the dock and back): what
+                // it sees now does not follow from its last move.
+                self.job
+                    .trainer_mut()
+                    .restart_stream()
+                    .map_err(|e| e.to_string())?;
                 supervisor.resumed(&self.job, volts, charged);
                 return Ok(true);
             }
