@@ -143,6 +143,58 @@ struct State {
     pending: Vec<Command>,
     last_command_at: Option<Duration>,
     failure: Option<String>,
+    /// The first bytes each port sent, up to [`SAMPLE_BYTES`]: what tells swapped ports apart
+    /// from silent or broken ones when a board never reports.
+    kobuki_sample: Vec<u8>,
+    ir_sample: Vec<u8>,
+}
+
+/// How many of each port's first bytes are kept to recognise a board on the other's port: a
+/// few IR lines (about 30 bytes each) or Kobuki frames (about 80).
+const SAMPLE_BYTES: usize = 512;
+
+/// Adds `bytes` to `sample` up to [`SAMPLE_BYTES`].
+fn keep_sample(sample: &mut Vec<u8>, bytes: &[u8]) {
+    let room = SAMPLE_BYTES.saturating_sub(sample.len());
+    sample.extend_from_slice(&bytes[..room.min(bytes.len())]);
+}
+
+/// Whether `bytes` hold at least one valid line of the Arduino's IR protocol.
+fn holds_ir_lines(bytes: &[u8]) -> bool {
+    crate::ir::protocol::IrLineParser::new()
+        .feed(bytes)
+        .any(|reading| reading.is_ok())
+}
+
+/// Whether `bytes` hold at least one valid Kobuki frame.
+fn holds_kobuki_frames(bytes: &[u8]) -> bool {
+    crate::kobuki::frame::FrameParser::new()
+        .feed(bytes)
+        .any(|frame| frame.is_ok())
+}
+
+/// What to add to a "no report" error when the boards' ports look swapped, from what each sent.
+fn swapped_ports_hint(state: &State, kobuki_missing: bool, ir_missing: bool) -> Option<String> {
+    let kobuki_has_ir = kobuki_missing && holds_ir_lines(&state.kobuki_sample);
+    let ir_has_kobuki = ir_missing && holds_kobuki_frames(&state.ir_sample);
+    match (kobuki_has_ir, ir_has_kobuki) {
+        (false, false) => None,
+        (true, true) => Some(
+            "the --kobuki port sends the IR board's lines and the --ranges port sends Kobuki \
+             frames: the two ports are swapped"
+                .into(),
+        ),
+        (true, false) => Some(
+            "the --kobuki port sends lines like the IR board's: is it the Arduino's port \
+             (are --kobuki and --ranges swapped)?"
+                .into(),
+        ),
+        (false, true) => Some(
+            "the --ranges port sends Kobuki feedback frames: is it the base's port (are \
+             --kobuki and --ranges swapped)?"
+                .into(),
+        ),
+    }
 }
 
 impl State {
@@ -190,6 +242,8 @@ impl KobukiBody {
                 pending: Vec::new(),
                 last_command_at: None,
                 failure: None,
+                kobuki_sample: Vec::new(),
+                ir_sample: Vec::new(),
             }),
             changed: Condvar::new(),
         });
@@ -239,12 +293,14 @@ impl KobukiBody {
             (kobuki, ir) => Err(BodyError::new(
                 BodyErrorKind::Timeout,
                 format!(
-                    "no {} within {timeout:?}",
+                    "no {} within {timeout:?}{}",
                     match (kobuki, ir) {
                         (false, false) => "feedback from the Kobuki and no IR line",
                         (false, true) => "feedback from the Kobuki",
                         _ => "IR line from the Arduino",
-                    }
+                    },
+                    swapped_ports_hint(&state, !kobuki, !ir)
+                        .map_or_else(String::new, |hint| format!("; {hint}"))
                 ),
             )
             .from_part(if kobuki {
@@ -516,6 +572,7 @@ fn kobuki_loop(link: Box<dyn Link>, shared: &Shared, tick: Duration) {
             }
             Ok(n) => {
                 let now = state.now();
+                keep_sample(&mut state.kobuki_sample, &buf[..n]);
                 state.host.receive(now, &buf[..n]);
                 check_hazards(&mut state, now);
                 shared.changed.notify_all();
@@ -601,6 +658,7 @@ fn ir_loop(mut link: Box<dyn Read + Send>, shared: &Shared) {
             }
             Ok(n) => {
                 let now = state.now();
+                keep_sample(&mut state.ir_sample, &buf[..n]);
                 state.ir.receive(now, &buf[..n]);
                 shared.changed.notify_all();
             }

@@ -372,3 +372,41 @@ fn the_state_carries_the_odometry_pose_across_a_checkpoint() {
     assert_eq!(other.body().counts(), (3, 0));
     assert!(other.body().load_state(b"junk").is_err());
 }
+
+#[test]
+fn swapped_ports_are_named_as_swapped_from_what_each_sent() {
+    // The Arduino's lines arrive on the port given as the Kobuki's, and the base's frames on
+    // the IR port.
+    let (host_kobuki, mut dev_kobuki) = mem_pair();
+    let (host_ir, mut dev_ir) = mem_pair();
+    let stop = Arc::new(Mutex::new(false));
+    let device = {
+        let stop = stop.clone();
+        thread::spawn(move || {
+            let base = KobukiEmulator::default();
+            let mut arduino = ArduinoEmulator::default();
+            while !*stop.lock().unwrap() {
+                let _ = dev_kobuki.write_all(&arduino.line([0.5, 0.3, 1.0]));
+                let _ = dev_ir.write_all(&base.feedback_frame());
+                thread::sleep(Duration::from_millis(20));
+            }
+        })
+    };
+    let body = KobukiBody::new(
+        Box::new(host_kobuki) as Box<dyn Link>,
+        Box::new(host_ir),
+        Box::new(FlatDepth),
+        KobukiBodyConfig::default(),
+    );
+    let error = body.wait_ready(Duration::from_millis(600)).unwrap_err();
+    *stop.lock().unwrap() = true;
+    drop(body);
+    device.join().unwrap();
+    assert_eq!(error.kind, BodyErrorKind::Timeout);
+    let message = error.to_string();
+    assert!(message.contains("swapped"), "{message}");
+    assert!(
+        message.contains("--kobuki port sends the IR board's lines"),
+        "{message}"
+    );
+}
