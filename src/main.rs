@@ -5,6 +5,7 @@ mod cli;
 mod commands;
 mod evaluation;
 mod log_clock;
+mod progress;
 mod report;
 mod stats;
 mod sweep;

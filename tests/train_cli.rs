@@ -421,3 +421,26 @@ fn a_negative_depth_size_is_refused_naming_the_flag_not_taken_for_another_flag()
     let line = refused(&["serve", "--robot-depth-size", "-80x60"]);
     assert!(line.contains("--robot-depth-size"), "{line}");
 }
+
+#[test]
+fn off_a_terminal_the_progress_bar_stays_out_of_the_log() {
+    // Standard error is a pipe here, as in a log file or CI: the run's lines are there, and no
+    // bar, carriage return or cursor movement is.
+    let tmp = TempDir::new("train-bar");
+    let config = write_config(&tmp.0, 120);
+    let output = mdrl(&[
+        "train",
+        "--config",
+        config.to_str().unwrap(),
+        "--out",
+        tmp.0.join("out").to_str().unwrap(),
+    ]);
+    assert!(output.status.success());
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert!(stderr.starts_with("run directory "), "{stderr}");
+    assert!(
+        !stderr.contains('\r') && !stderr.contains('\u{1b}') && !stderr.contains("[#"),
+        "{stderr:?}"
+    );
+    assert!(String::from_utf8_lossy(&output.stdout).contains("finished 120 steps"));
+}

@@ -6,7 +6,7 @@ use std::time::Instant;
 use mdrl_learn::{Algorithm, Policy, cpu_device};
 
 use crate::cli::EvalArgs;
-use crate::evaluation::{ChoiceOverride, LearntRun, evaluate_policy, evaluate_policy_traced};
+use crate::evaluation::{ChoiceOverride, LearntRun, evaluate_policy_traced};
 use crate::world_arg;
 
 pub fn run(args: EvalArgs) -> Result<(), String> {
@@ -24,14 +24,19 @@ pub fn run(args: EvalArgs) -> Result<(), String> {
             bumper_shield: args.bumper_shield,
         },
     };
+    let bar = crate::progress::bar(args.steps, 0, "steps");
     let result = match &args.trace {
-        None => evaluate_policy(&policy, world, run)?,
+        None => evaluate_policy_traced(&policy, world, run, |step| {
+            bar.set_position(step.step);
+            Ok(())
+        })?,
         Some(path) => {
             use std::io::Write as _;
             let file = std::fs::File::create(path)
                 .map_err(|e| format!("--trace {}: {e}", path.display()))?;
             let mut out = std::io::BufWriter::new(file);
             let result = evaluate_policy_traced(&policy, world, run, |step| {
+                bar.set_position(step.step);
                 let line = serde_json::to_string(step).expect("a trace step serialises");
                 writeln!(out, "{line}").map_err(|e| format!("--trace {}: {e}", path.display()))
             })?;
@@ -40,6 +45,7 @@ pub fn run(args: EvalArgs) -> Result<(), String> {
             result
         }
     };
+    bar.finish_and_clear();
     let exploration = result.exploration.unwrap_or(0.0);
     if args.json {
         // One object on one line, for scripts that compare many weights files.

@@ -1,7 +1,6 @@
 //! `mdrl train`: a training run from a preset or a config file, into a run directory, with a
-//! progress line, checkpoints every K steps and on Ctrl-C, and `--resume DIR`.
+//! progress bar, checkpoints every K steps and on Ctrl-C, and `--resume DIR`.
 
-use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -13,6 +12,7 @@ use mdrl_learn::{Job, JobError, MetricRecord, RunConfig, Trainer};
 use mdrl_sim::{SimBody, SimConfig};
 
 use crate::cli::TrainArgs;
+use crate::progress;
 use crate::world_arg;
 use mdrl_learn::run_name::run_name;
 
@@ -29,32 +29,33 @@ pub fn run(args: TrainArgs) -> Result<(), String> {
     }
     eprintln!("run directory {}", job.dir().path().display());
     let started = Instant::now();
-    let first_step = job.steps();
-    let mut last_print = Instant::now();
-    let mut last_record: Option<MetricRecord> = None;
+    let bar =
+        (!args.quiet).then(|| progress::bar(job.trainer().config().steps, job.steps(), "steps"));
     while !job.is_finished() {
         let report = job
             .step(started.elapsed().as_secs_f64())
             .map_err(|e| e.to_string())?;
-        if report.record.is_some() {
-            last_record = report.record;
-        }
-        if !args.quiet && (last_print.elapsed().as_secs_f32() > 0.5 || job.is_finished()) {
-            print_progress(job.trainer(), first_step, started, last_record.as_ref());
-            last_print = Instant::now();
+        if let Some(bar) = &bar {
+            bar.set_position(job.steps());
+            if let Some(record) = &report.record {
+                bar.set_message(progress_message(job.trainer(), record));
+            }
         }
         if interrupted.load(Ordering::SeqCst) {
             job.save().map_err(|e| e.to_string())?;
+            if let Some(bar) = &bar {
+                bar.abandon();
+            }
             eprintln!(
-                "\ninterrupted at step {}: checkpoint saved; continue with `mdrl train --resume {}`",
+                "interrupted at step {}: checkpoint saved; continue with `mdrl train --resume {}`",
                 job.steps(),
                 job.dir().path().display()
             );
             return Err("interrupted".into());
         }
     }
-    if !args.quiet {
-        eprintln!();
+    if let Some(bar) = &bar {
+        bar.finish();
     }
     println!(
         "finished {} steps; weights in {}",
@@ -148,30 +149,14 @@ pub fn read_config(path: &PathBuf) -> Result<RunConfig, String> {
     })
 }
 
-fn print_progress(
-    trainer: &Trainer<SimBody>,
-    first_step: u64,
-    started: Instant,
-    record: Option<&MetricRecord>,
-) {
-    let (step, total) = (trainer.steps(), trainer.config().steps);
-    let elapsed = started.elapsed().as_secs_f64().max(1e-9);
-    let sps = (step - first_step) as f64 / elapsed;
-    let eta = if sps > 0.0 {
-        (total - step) as f64 / sps
-    } else {
-        0.0
-    };
-    let width = 24;
-    let filled = (width as f64 * step as f64 / total as f64) as usize;
-    let bar: String = "#".repeat(filled) + &"-".repeat(width - filled);
-    let (window, coverage) = record.map_or((f32::NAN, f32::NAN), |r| (r.reward_window, r.coverage));
-    eprint!(
-        "\r[{bar}] {step}/{total}  {sps:.1} steps/s  ETA {}  window reward {window:.1}  coverage {coverage:.1}%  ε {:.3}   ",
-        format_duration(eta),
+/// The bar's message: the latest window's reward and coverage, and ε.
+fn progress_message(trainer: &Trainer<SimBody>, record: &MetricRecord) -> String {
+    format!(
+        "window reward {:.1}  coverage {:.1}%  ε {:.3}",
+        record.reward_window,
+        record.coverage,
         trainer.exploration()
-    );
-    let _ = std::io::stderr().flush();
+    )
 }
 
 /// `1h02m` or `3m07s`.

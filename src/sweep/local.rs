@@ -153,6 +153,8 @@ pub fn run_all(
     let next = AtomicUsize::new(0);
     let failures = Mutex::new(Vec::new());
     let total = tasks.len();
+    let bar = crate::progress::bar(total as u64, 0, "tasks");
+    let log = |line: String| crate::progress::log(Some(&bar), &line);
     std::thread::scope(|scope| {
         for _ in 0..jobs.min(total).max(1) {
             scope.spawn(|| {
@@ -163,17 +165,19 @@ pub fn run_all(
                     }
                     let task = &tasks[i];
                     let label = task.label(spec);
-                    eprintln!("[{}/{total}] {label}: started", i + 1);
+                    log(format!("[{}/{total}] {label}: started", i + 1));
                     match run_task(spec, configs, sweep, task, &stop) {
-                        Ok(line) => eprintln!("[{}/{total}] {label}: {line}", i + 1),
+                        Ok(line) => log(format!("[{}/{total}] {label}: {line}", i + 1)),
                         Err(why) => {
-                            eprintln!("[{}/{total}] {label}: {why}", i + 1);
+                            log(format!("[{}/{total}] {label}: {why}", i + 1));
                             failures.lock().expect("failures lock").push((label, why));
                         }
                     }
+                    bar.inc(1);
                 }
             });
         }
     });
+    bar.finish_and_clear();
     failures.into_inner().expect("failures lock")
 }
