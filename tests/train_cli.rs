@@ -385,7 +385,21 @@ fn eval_can_drive_weights_with_another_action_choice_and_says_so() {
     }
     assert!(runs.len() > 3, "the policy turns: {runs:?}");
     assert!(runs.iter().all(|n| n % 5 == 0), "{runs:?}");
-    // Bad values name their flag; the shield needs fusion options the shipped DQN lacks.
+    // Bad values name their flag; the shield needs fusion options that weights of the paper's
+    // preset lack.
+    let config = write_config(&tmp.0, 60);
+    train(&config, &tmp.0.join("paper"));
+    let paper_weights = only_run(&tmp.0.join("paper")).join("weights.mdrl");
+    assert!(
+        refused(&[
+            "eval",
+            "--weights",
+            paper_weights.to_str().unwrap(),
+            "--bumper-shield",
+            "on"
+        ])
+        .contains("--bumper-shield")
+    );
     assert!(
         refused(&["eval", "--weights", weights, "--turn-commit-steps", "0"])
             .contains("--turn-commit-steps")
@@ -396,10 +410,6 @@ fn eval_can_drive_weights_with_another_action_choice_and_says_so() {
     );
     assert!(
         refused(&["eval", "--weights", weights, "--bumper-shield", "yes"])
-            .contains("--bumper-shield")
-    );
-    assert!(
-        refused(&["eval", "--weights", weights, "--bumper-shield", "on"])
             .contains("--bumper-shield")
     );
 }
