@@ -454,9 +454,19 @@ fn a_run_whose_checkpoint_was_lost_trains_again_from_the_start_and_drops_its_old
     std::fs::write(&drive, "{\"stale\": true}").unwrap();
 
     ok(&args);
+    // The same seeded run again, window for window (steps per second aside: a clock's).
+    let without_clock = |text: &str| -> Vec<Value> {
+        text.lines()
+            .map(|line| {
+                let mut record: Value = serde_json::from_str(line).unwrap();
+                record.as_object_mut().unwrap().remove("charts/SPS");
+                record
+            })
+            .collect()
+    };
     assert_eq!(
-        std::fs::read_to_string(run.join("metrics.jsonl")).unwrap(),
-        metrics,
+        without_clock(&std::fs::read_to_string(run.join("metrics.jsonl")).unwrap()),
+        without_clock(&metrics),
         "trained again from step 0, every window once"
     );
     let record = run_record(&run);
