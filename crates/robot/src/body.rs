@@ -556,7 +556,12 @@ impl Drop for StopOnDrop {
 fn kobuki_loop(link: Box<dyn Link>, shared: &Shared, tick: Duration) {
     let mut link = StopOnDrop(link);
     let mut buf = [0u8; 512];
-    let mut last_sent: Option<Instant> = None;
+    // Sends keep to a grid of deadlines one tick apart, not to "a tick since the last send":
+    // the check runs only when a read returns (feedback every 20 ms, or the port's read
+    // timeout), so measuring from the last send lands each check just short and the send waits
+    // for the next read (39 Hz, not 50). A deadline missed by a read's wait is made up at the
+    // next one; one missed by more than a tick starts the grid again.
+    let mut next_send = Instant::now();
     loop {
         let read = link.0.read(&mut buf);
         let mut state = shared.lock();
@@ -585,7 +590,7 @@ fn kobuki_loop(link: Box<dyn Link>, shared: &Shared, tick: Duration) {
                 return;
             }
         }
-        let due = last_sent.is_none_or(|at| at.elapsed() >= tick);
+        let due = Instant::now() >= next_send;
         if !(due || state.urgent) {
             continue;
         }
@@ -599,9 +604,16 @@ fn kobuki_loop(link: Box<dyn Link>, shared: &Shared, tick: Duration) {
         for command in state.pending.drain(..) {
             bytes.extend(command.frame());
         }
+        let urgent_only = !due;
         state.urgent = false;
         drop(state);
-        last_sent = Some(Instant::now());
+        if !urgent_only {
+            next_send += tick;
+            let sent_at = Instant::now();
+            if next_send <= sent_at {
+                next_send = sent_at + tick;
+            }
+        }
         if let Err(e) = link.0.write_all(&bytes).and_then(|()| link.0.flush()) {
             shared
                 .lock()

@@ -72,10 +72,12 @@ pub fn open_body(ports: &RobotPorts) -> Result<KobukiBody, OpenError> {
         timed_out: false,
     };
     let depth = open_depth(&ports.depth, ports.depth_size).map_err(|e| fail("depth", e))?;
-    let link_timeout = Duration::from_millis(10);
-    let kobuki = open_port(&ports.kobuki, link_timeout)
+    // The Kobuki thread sends when a read returns (`KobukiBody`): a read that gives up within
+    // 2 ms keeps each send within 2 ms of its 20 ms deadline while the base is silent. The IR
+    // thread only reads.
+    let kobuki = open_port(&ports.kobuki, crate::serial::KOBUKI_READ_TIMEOUT)
         .map_err(|e| fail("kobuki", format!("{}: {e}", ports.kobuki)))?;
-    let ranges = open_port(&ports.ranges, link_timeout)
+    let ranges = open_port(&ports.ranges, crate::serial::IR_READ_TIMEOUT)
         .map_err(|e| fail("ranges", format!("{}: {e}", ports.ranges)))?;
     let body = KobukiBody::new(kobuki, ranges, depth, KobukiBodyConfig::default());
     if let Err(e) = body.wait_ready(READY_TIMEOUT) {

@@ -10,6 +10,14 @@ use std::time::Duration;
 /// Baud rate of both boards.
 pub const BAUD: u32 = 115_200;
 
+/// How long a read of the Kobuki's port waits for bytes before its link thread looks at the
+/// send deadline again: the thread sends when a read returns, so this bounds how late a send
+/// can be while the base is silent (`KobukiBody`).
+pub const KOBUKI_READ_TIMEOUT: Duration = Duration::from_millis(2);
+
+/// How long a read of the Arduino's port waits (its thread only reads).
+pub const IR_READ_TIMEOUT: Duration = Duration::from_millis(10);
+
 /// A byte link to a device. Reads should time out (return [`io::ErrorKind::TimedOut`] or
 /// [`io::ErrorKind::WouldBlock`]) rather than block for ever, so the thread that owns the link
 /// can keep sending commands while the device is silent.
