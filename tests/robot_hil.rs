@@ -470,7 +470,7 @@ fn sigterm_stops_the_base_and_saves_before_letting_go_of_the_port() {
 
 #[test]
 fn a_depth_stream_of_another_size_is_blamed_on_the_depth_flag() {
-    // The emulator streams 80 × 60 frames; read as 640 × 480 no whole frame arrives in time.
+    // The emulator streams 80 × 60 frames, and the robot is told 640 × 480.
     let args: Vec<String> = ["emulate", "--world", "simple"].map(String::from).to_vec();
     let emulator = Process::spawn(&args);
     let ready = emulator.wait("ready", event("ready"));
@@ -490,8 +490,11 @@ fn a_depth_stream_of_another_size_is_blamed_on_the_depth_flag() {
         std::thread::sleep(std::time::Duration::from_millis(10));
     };
     let line = stderr.lines().last().unwrap_or_default();
+    // The emulator's stream is framed: the header's size is compared with the one given.
     assert!(
-        line.starts_with("error: --depth:") && line.contains("depth"),
+        line.starts_with("error: --depth:")
+            && line.contains("80×60")
+            && line.contains("--depth-size"),
         "{stderr}"
     );
 }

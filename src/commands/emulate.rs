@@ -7,8 +7,9 @@
 //! encoders from how far each simulated wheel really rolled, the centre bumper when the move
 //! was blocked, a battery that drains (or charges on the dock). It writes an IR line of the
 //! simulated ranges through the inverse Sharp curve to the Arduino's pty, and ten times a
-//! second a depth frame of the simulated camera (80×60 little-endian u16 millimetres) to every
-//! client of a local TCP port.
+//! second a depth frame of the simulated camera (80×60 little-endian u16 millimetres, framed
+//! with its size, a sequence number and a hash: `mdrl_robot::depth_frame`) to every client of a
+//! local TCP port.
 //!
 //! Standard output is a log of JSON lines, the first of which (`"event":"ready"`) names the
 //! device paths and the depth source; standard input takes commands, one per line, to act on
@@ -21,7 +22,8 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc;
 use std::time::{Duration, Instant};
 
-use mdrl_core::{Body, RawSensors, Rng};
+use mdrl_core::{Body, FRAME_HEIGHT, FRAME_WIDTH, RawSensors, Rng};
+use mdrl_robot::depth_frame;
 use mdrl_robot::emulator::{ArduinoEmulator, BatteryModel, HostEvent, KobukiEmulator, PowerSource};
 use mdrl_robot::kobuki::feedback::{BATTERY_FULL_V, Bumpers, Cliffs, WheelDrops};
 use mdrl_robot::kobuki::odometry::WheelTravel;
@@ -112,6 +114,7 @@ pub fn run(args: EmulateArgs) -> Result<(), String> {
 
     let mut sensors = RawSensors::blank([0.0; 3]);
     let mut clients: Vec<TcpStream> = Vec::new();
+    let mut depth_sequence: u32 = 0;
     let mut garbage_rng = Rng::for_stream(args.seed, 99);
     let mut last_command = base.command();
     let mut last_battery = (u8::MAX, base.core_sensors().charger);
@@ -229,11 +232,20 @@ pub fn run(args: EmulateArgs) -> Result<(), String> {
                 }
             }
             if !clients.is_empty() {
-                let bytes: Vec<u8> = sensors
+                // Framed (mdrl_robot::depth_frame): the size, a sequence number and a hash
+                // before each frame, so the robot can check --depth-size and a cut frame.
+                let millimetres: Vec<u16> = sensors
                     .depth
                     .iter()
-                    .flat_map(|&m| ((m * 1000.0).round().clamp(0.0, 65_535.0) as u16).to_le_bytes())
+                    .map(|&m| (m * 1000.0).round().clamp(0.0, 65_535.0) as u16)
                     .collect();
+                let bytes = depth_frame::encode(
+                    FRAME_WIDTH as u16,
+                    FRAME_HEIGHT as u16,
+                    depth_sequence,
+                    &millimetres,
+                );
+                depth_sequence = depth_sequence.wrapping_add(1);
                 clients.retain_mut(|c| c.write_all(&bytes).is_ok());
             }
         }

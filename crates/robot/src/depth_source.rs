@@ -134,6 +134,13 @@ pub enum DepthError {
     },
     /// The reader failed.
     Io(io::Error),
+    /// A framed stream's frames are of another size than the one given (`--depth-size`).
+    SizeMismatch {
+        /// The size the stream's header says, width and height.
+        stream: (usize, usize),
+        /// The size given.
+        given: (usize, usize),
+    },
     /// The frame size cannot work (zero, or too large to address).
     BadSize {
         /// Camera width.
@@ -152,6 +159,11 @@ impl fmt::Display for DepthError {
                 "depth stream ended inside a frame: {got} of {expected} bytes"
             ),
             DepthError::Io(e) => write!(f, "depth stream read failed: {e}"),
+            DepthError::SizeMismatch { stream, given } => write!(
+                f,
+                "the stream's frames are {}×{} pixels, not the {}×{} given (--depth-size)",
+                stream.0, stream.1, given.0, given.1
+            ),
             DepthError::BadSize { width, height } => {
                 write!(f, "depth frames of {width}×{height} pixels cannot be read")
             }
@@ -241,16 +253,31 @@ impl<R: Read> RawDepthReader<R> {
 impl<R: Read> DepthSource for RawDepthReader<R> {
     fn next_frame(&mut self) -> Result<Vec<f32>, DepthError> {
         self.fill()?;
-        let (min_m, max_m) = (self.min_m, self.max_m);
-        let metres = |mm: u16| {
-            let m = mm as f32 / 1000.0;
-            if m >= min_m && m <= max_m { m } else { 0.0 }
-        };
-        Ok(min_pool(self.width, self.height, |col, row| {
-            let i = 2 * (row * self.width + col);
-            metres(u16::from_le_bytes([self.buf[i], self.buf[i + 1]]))
-        }))
+        Ok(pool_millimetres(
+            &self.buf,
+            self.width,
+            self.height,
+            self.min_m..=self.max_m,
+        ))
     }
+}
+
+/// One camera frame of `width`×`height` little-endian u16 millimetres in `bytes`, as an 80×60
+/// frame in metres: depths outside `valid` count as no reading, then blocks are min-pooled.
+pub(crate) fn pool_millimetres(
+    bytes: &[u8],
+    width: usize,
+    height: usize,
+    valid: core::ops::RangeInclusive<f32>,
+) -> Vec<f32> {
+    let metres = |mm: u16| {
+        let m = mm as f32 / 1000.0;
+        if valid.contains(&m) { m } else { 0.0 }
+    };
+    min_pool(width, height, |col, row| {
+        let i = 2 * (row * width + col);
+        metres(u16::from_le_bytes([bytes[i], bytes[i + 1]]))
+    })
 }
 
 /// The source columns (or rows) output cell `i` of `out` covers among `n`: at least one, so a

@@ -29,6 +29,7 @@ pub mod battery;
 pub mod body;
 #[cfg(feature = "control")]
 pub mod control;
+pub mod depth_frame;
 pub mod depth_source;
 pub mod emulator;
 pub mod ir;
@@ -37,6 +38,7 @@ pub mod serial;
 
 pub use battery::{BatteryEvent, BatteryGuard, BatteryPolicy};
 pub use body::{KobukiBody, KobukiBodyConfig, RobotStatus, StopHandle};
+pub use depth_frame::FramedDepthReader;
 pub use depth_source::{DepthError, DepthSource, LatestFrame, RawDepthReader};
 pub use ir::host::IrHost;
 pub use ir::kalman::{IrRangeFilter, Kalman1d};
