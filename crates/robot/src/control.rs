@@ -10,7 +10,6 @@
 //! networks) and [`ControlLoop::finish`]: speed 0 first, then save what was learned.
 
 use std::fs::File;
-use std::io::Read as _;
 use std::net::TcpStream;
 use std::path::Path;
 use std::time::{Duration, Instant};
@@ -22,7 +21,7 @@ use mdrl_learn::{Algorithm, Job, JobError, Policy, RunConfig, StepReport, TrainE
 
 use crate::battery::{BatteryEvent, BatteryGuard, BatteryPolicy};
 use crate::body::{KobukiBody, KobukiBodyConfig, StopHandle};
-use crate::depth_frame::{FramedDepthReader, starts_framed};
+use crate::depth_frame::DetectFraming;
 use crate::depth_source::{DepthSource, LatestFrame, RawDepthReader};
 use crate::kobuki::command::{Command, SoundSequence};
 use crate::serial::open_port;
@@ -105,21 +104,11 @@ pub fn open_depth(
 ) -> Result<Box<dyn DepthSource + Send>, String> {
     let bad = |e: &dyn core::fmt::Display| format!("{arg}: {e}");
     if let Some(addr) = arg.strip_prefix("tcp:") {
-        let wait = Duration::from_secs(2);
-        let mut stream = TcpStream::connect(addr).map_err(|e| bad(&e))?;
-        // The first bytes say whether the stream is framed (`mdrl emulate`'s, with sizes and
-        // sequence numbers: crate::depth_frame) or raw (a camera tool's).
-        stream.set_read_timeout(Some(wait)).map_err(|e| bad(&e))?;
-        let (framed, first) = starts_framed(&mut stream)
-            .map_err(|e| bad(&format!("no depth bytes within {wait:?} ({e})")))?;
-        stream.set_read_timeout(None).map_err(|e| bad(&e))?;
-        if framed {
-            let reader = FramedDepthReader::new(stream, (width, height), true);
-            return Ok(Box::new(LatestFrame::spawn(reader, wait)));
-        }
-        let raw = std::io::Cursor::new(first).chain(stream);
-        let reader = RawDepthReader::new(raw, width, height).map_err(|e| bad(&e))?;
-        return Ok(Box::new(LatestFrame::spawn(reader, wait)));
+        let stream = TcpStream::connect(addr).map_err(|e| bad(&e))?;
+        // Framed (`mdrl emulate`'s, with sizes, sequence numbers and hashes:
+        // crate::depth_frame) or raw (a camera tool's), as its first bytes say.
+        let reader = DetectFraming::new(stream, (width, height)).map_err(|e| bad(&e))?;
+        return Ok(Box::new(LatestFrame::spawn(reader, Duration::from_secs(2))));
     }
     let file = File::open(arg).map_err(|e| bad(&e))?;
     let reader =

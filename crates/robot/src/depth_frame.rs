@@ -16,7 +16,7 @@ use std::io::{self, Read};
 
 use mdrl_core::CameraConfig;
 
-use crate::depth_source::{DepthError, DepthSource, pool_millimetres};
+use crate::depth_source::{DepthError, DepthSource, RawDepthReader, pool_millimetres};
 
 /// The first bytes of every framed frame.
 pub const MAGIC: [u8; 4] = *b"MDEP";
@@ -186,12 +186,62 @@ impl<R: Read> DepthSource for FramedDepthReader<R> {
     }
 }
 
-/// Reads a `tcp:` stream's first four bytes and says whether they are the framed stream's
-/// magic; the bytes are given back either way, for a raw reader to start with.
+/// Reads a stream's first four bytes and says whether they are the framed stream's magic; the
+/// bytes are given back either way, for a raw reader to start with.
 pub fn starts_framed(reader: &mut impl Read) -> io::Result<(bool, [u8; 4])> {
     let mut first = [0u8; 4];
     reader.read_exact(&mut first)?;
     Ok((first == MAGIC, first))
+}
+
+/// A stream read as framed or raw, as its first bytes say ([`starts_framed`]), decided at the
+/// first frame: on the reading thread of a [`LatestFrame`](crate::LatestFrame), so opening the
+/// source never waits for a camera that is slow to start.
+pub enum DetectFraming<R: Read> {
+    /// Nothing read yet.
+    Undecided(Option<R>, (usize, usize)),
+    /// The framed format.
+    Framed(FramedDepthReader<R>),
+    /// Raw frames, starting with the bytes read to decide.
+    Raw(RawDepthReader<io::Chain<io::Cursor<[u8; 4]>, R>>),
+}
+
+impl<R: Read> DetectFraming<R> {
+    /// A stream of frames of `size` (width, height), checked to be readable as raw frames.
+    pub fn new(reader: R, size: (usize, usize)) -> Result<Self, DepthError> {
+        RawDepthReader::new(io::empty(), size.0, size.1)?;
+        Ok(Self::Undecided(Some(reader), size))
+    }
+}
+
+impl<R: Read> DepthSource for DetectFraming<R> {
+    fn next_frame(&mut self) -> Result<Vec<f32>, DepthError> {
+        if let Self::Undecided(reader, size) = self {
+            let mut reader = reader.take().expect("decided once");
+            let size = *size;
+            let (framed, first) = match starts_framed(&mut reader) {
+                Ok(found) => found,
+                Err(e) if e.kind() == io::ErrorKind::UnexpectedEof => {
+                    return Err(DepthError::EndOfStream);
+                }
+                Err(e) => return Err(DepthError::Io(e)),
+            };
+            *self = if framed {
+                Self::Framed(FramedDepthReader::new(reader, size, true))
+            } else {
+                Self::Raw(RawDepthReader::new(
+                    io::Cursor::new(first).chain(reader),
+                    size.0,
+                    size.1,
+                )?)
+            };
+        }
+        match self {
+            Self::Framed(reader) => reader.next_frame(),
+            Self::Raw(reader) => reader.next_frame(),
+            Self::Undecided(..) => unreachable!("decided above"),
+        }
+    }
 }
 
 #[cfg(test)]
@@ -262,6 +312,27 @@ mod tests {
             "{error:?}"
         );
         assert!(error.to_string().contains("--depth-size"), "{error}");
+    }
+
+    #[test]
+    fn a_stream_is_read_as_framed_or_raw_as_its_first_bytes_say() {
+        let framed = frame(0, 1000);
+        let mut reader = DetectFraming::new(framed.as_slice(), (80, 60)).unwrap();
+        assert!((reader.next_frame().unwrap()[0] - 1.0).abs() < 1e-6);
+        assert!(matches!(reader, DetectFraming::Framed(_)));
+        let raw: Vec<u8> = std::iter::repeat_n(2000u16.to_le_bytes(), FRAME_LEN)
+            .flatten()
+            .collect();
+        let mut reader = DetectFraming::new(raw.as_slice(), (80, 60)).unwrap();
+        assert!(
+            (reader.next_frame().unwrap()[0] - 2.0).abs() < 1e-6,
+            "the first bytes kept"
+        );
+        assert!(matches!(reader, DetectFraming::Raw(_)));
+        assert!(matches!(
+            DetectFraming::new(raw.as_slice(), (0, 60)),
+            Err(DepthError::BadSize { .. })
+        ));
     }
 
     #[test]
