@@ -63,6 +63,15 @@ pub struct Job<B: Body> {
     pending: Vec<crate::MetricRecord>,
     /// A save that is due and has not succeeded yet.
     save_due: bool,
+    /// The thread writing the last periodic save, if it may still run ([`Job::flush`]).
+    writer: std::sync::Mutex<Option<std::thread::JoinHandle<Result<(), JobError>>>>,
+}
+
+impl<B: Body> Drop for Job<B> {
+    /// A job is gone only once its last save is on disk.
+    fn drop(&mut self) {
+        let _ = self.wait_for_writer();
+    }
 }
 
 impl<B: Body> Job<B> {
@@ -81,6 +90,7 @@ impl<B: Body> Job<B> {
             dir,
             pending: Vec::new(),
             save_due: false,
+            writer: std::sync::Mutex::new(None),
         })
     }
 
@@ -110,6 +120,7 @@ impl<B: Body> Job<B> {
             dir,
             pending: Vec::new(),
             save_due: false,
+            writer: std::sync::Mutex::new(None),
         })
     }
 
@@ -176,33 +187,73 @@ impl<B: Body> Job<B> {
             self.pending.clear();
         }
         if self.save_due {
-            self.save()?;
+            if self.trainer.is_finished() {
+                // The last save is written before the job says it is finished.
+                self.save()?;
+            } else {
+                self.save_in_background()?;
+            }
             self.save_due = false;
         }
         Ok(())
     }
 
     /// Saves the checkpoint, then the inference weights and their safetensors export, each
-    /// atomically. The checkpoint goes first: weights never claim more steps than a resume
+    /// atomically, and returns once they are on disk (after a periodic save still being
+    /// written). The checkpoint goes first: weights never claim more steps than a resume
     /// would restore.
     pub fn save(&self) -> Result<(), JobError> {
-        let write = |name: &str, bytes: &[u8]| {
-            self.dir
-                .write(name, bytes)
-                .map_err(io(format!("writing {name}")))
-        };
-        write(files::CHECKPOINT, &self.trainer.checkpoint())?;
+        // This save supersedes the one in flight, so that one's failure no longer matters.
+        let _ = self.wait_for_writer();
+        write_all(&self.dir, self.files_to_save()?)
+    }
+
+    /// A periodic save, off the caller's thread: the files' bytes are made here (the state of
+    /// this step), and a thread writes and syncs them, so that a loop that must keep its pace
+    /// (the robot's 5 Hz, whose watchdog stops the base after 0.6 s) does not wait for the
+    /// disk. The checkpoint of a 50,000-transition replay is about 240 MB; writing and
+    /// syncing it takes seconds on a robot's SD card. The save before it must have finished:
+    /// if it failed, that failure is returned here and this save stays due.
+    fn save_in_background(&self) -> Result<(), JobError> {
+        self.wait_for_writer()?;
+        let files = self.files_to_save()?;
+        let dir = self.dir.clone();
+        let handle = std::thread::Builder::new()
+            .name("checkpoint writer".into())
+            .spawn(move || write_all(&dir, files))
+            .map_err(io("starting the checkpoint writer"))?;
+        *self.writer.lock().unwrap_or_else(|e| e.into_inner()) = Some(handle);
+        Ok(())
+    }
+
+    /// Waits for the periodic save in flight, if any; its result.
+    pub fn wait_for_writer(&self) -> Result<(), JobError> {
+        let handle = self.writer.lock().unwrap_or_else(|e| e.into_inner()).take();
+        match handle.map(std::thread::JoinHandle::join) {
+            None => Ok(()),
+            Some(Ok(result)) => result,
+            Some(Err(_)) => Err(JobError::Io {
+                doing: "writing the checkpoint".into(),
+                error: std::io::Error::other("the checkpoint writer panicked"),
+            }),
+        }
+    }
+
+    /// The files a save writes, in order, with their bytes.
+    fn files_to_save(&self) -> Result<Vec<(String, Vec<u8>)>, JobError> {
+        let mut out = vec![(files::CHECKPOINT.to_string(), self.trainer.checkpoint())];
         let policy = self.policy();
         let weights = policy.to_bytes();
-        if self.trainer.config().keep_weights {
-            write(&files::weights_at(self.trainer.steps()), &weights)?;
-        }
-        write(files::WEIGHTS, &weights)?;
         let safetensors = policy.to_safetensors().map_err(|e| JobError::Io {
             doing: format!("exporting {}", files::SAFETENSORS),
             error: std::io::Error::other(e.to_string()),
         })?;
-        write(files::SAFETENSORS, &safetensors)
+        if self.trainer.config().keep_weights {
+            out.push((files::weights_at(self.trainer.steps()), weights.clone()));
+        }
+        out.push((files::WEIGHTS.to_string(), weights));
+        out.push((files::SAFETENSORS.to_string(), safetensors));
+        Ok(out)
     }
 
     /// The current inference policy, with a header that says where it came from.
@@ -246,4 +297,13 @@ impl<B: Body> Job<B> {
     pub fn is_finished(&self) -> bool {
         self.trainer.is_finished()
     }
+}
+
+/// Writes `files` into `dir` in order, each atomically.
+fn write_all(dir: &RunDir, files: Vec<(String, Vec<u8>)>) -> Result<(), JobError> {
+    for (name, bytes) in files {
+        dir.write(&name, &bytes)
+            .map_err(io(format!("writing {name}")))?;
+    }
+    Ok(())
 }

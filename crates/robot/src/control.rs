@@ -104,7 +104,14 @@ pub fn open_depth(
 ) -> Result<Box<dyn DepthSource + Send>, String> {
     let bad = |e: &dyn core::fmt::Display| format!("{arg}: {e}");
     if let Some(addr) = arg.strip_prefix("tcp:") {
-        let stream = TcpStream::connect(addr).map_err(|e| bad(&e))?;
+        // Bounded: a plain connect to an address that never answers waits for minutes, and the
+        // server's connect would hold its robot slot all that time.
+        let socket = std::net::ToSocketAddrs::to_socket_addrs(addr)
+            .map_err(|e| bad(&e))?
+            .next()
+            .ok_or_else(|| bad(&"the address resolves to nothing"))?;
+        let stream =
+            TcpStream::connect_timeout(&socket, Duration::from_secs(2)).map_err(|e| bad(&e))?;
         // Framed (`mdrl emulate`'s, with sizes, sequence numbers and hashes:
         // crate::depth_frame) or raw (a camera tool's), as its first bytes say.
         let reader = DetectFraming::new(stream, (width, height)).map_err(|e| bad(&e))?;
