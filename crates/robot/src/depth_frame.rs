@@ -1,7 +1,7 @@
 //! A framed depth stream: each camera frame preceded by a 16-byte header, `MDEP`, the width and
 //! height (u16, little-endian), a sequence number (u32) and the FNV-1a hash (u32) of the pixel
 //! bytes, then the frame's width × height little-endian u16 millimetres as
-//! [`RawDepthReader`](crate::RawDepthReader) reads them.
+//! [`RawDepthReader`] reads them.
 //!
 //! Why: a raw stream has no frame boundary. One partial write shifts every later frame by the
 //! bytes it lost, and the robot then reads halves of two frames as one, undetected; and a
