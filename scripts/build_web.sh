@@ -7,8 +7,8 @@
 #
 #   bash scripts/build_web.sh [--webgpu]
 #
-# The WebGPU bundle is built on request: it costs about 13 minutes on a 2-core machine, more
-# than the page's bundle and the server together, for a backend that has not beaten flex for
+# The WebGPU bundle is built on request: it took 13 min 31 s on a fresh 2-core machine (issue
+# 13's measurement; the page's bundle took 8 min 42 s), for a backend that has not beaten flex for
 # one state at a time on the machines measured (web/README.md). Without it the page runs on
 # flex and says how to build it. The test command builds both.
 #

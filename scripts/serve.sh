@@ -1,8 +1,8 @@
 #!/usr/bin/env bash
 # The main job: builds the browser bundle and the server, then runs `mdrl serve` with the
 # shipped weights on http://127.0.0.1:8080/ (other arguments go to `mdrl serve`, e.g. --addr).
-# --webgpu also builds the page's WebGPU bundle (scripts/build_web.sh), about 13 more minutes
-# on a 2-core machine; without it the page's policy runs on flex.
+# --webgpu also builds the page's WebGPU bundle (scripts/build_web.sh): 13 min 31 s more on a
+# fresh 2-core machine when issue 13 timed it; without it the page's policy runs on flex.
 #
 #   bash scripts/serve.sh [--webgpu] [--addr 127.0.0.1:8080] [--data data]
 set -euo pipefail

@@ -29,11 +29,8 @@ pub fn bar(total: u64, position: u64, unit: &str) -> ProgressBar {
     bar
 }
 
-/// Prints `line` on standard error above `bar` (the bar is redrawn below it), or plainly when
-/// there is no bar or it is hidden.
-pub fn log(bar: Option<&ProgressBar>, line: &str) {
-    match bar {
-        Some(bar) => bar.suspend(|| eprintln!("{line}")),
-        None => eprintln!("{line}"),
-    }
+/// Prints `line` on standard error above `bar` (the bar is redrawn below it); a hidden bar
+/// lets it through as it is.
+pub fn log(bar: &ProgressBar, line: &str) {
+    bar.suspend(|| eprintln!("{line}"));
 }

@@ -47,9 +47,15 @@ pub fn world_label(world: &str) -> String {
         .map_or_else(|| world.to_string(), |s| s.to_string_lossy().into_owned())
 }
 
+/// The folder of a run's (or a baseline replica's) evaluation drives.
+pub const EVAL_DIR: &str = "eval";
+
+/// The folder of a run's validation drives (the checkpoint rule's).
+pub const VALIDATION_DIR: &str = "validation";
+
 /// A learnt policy's evaluation file inside its run folder.
 pub fn eval_file(run: &Path, world: &str, epsilon: f32, seed: u64) -> PathBuf {
-    run.join("eval").join(format!(
+    run.join(EVAL_DIR).join(format!(
         "{}__eps-{epsilon}__seed-{seed}.json",
         world_label(world)
     ))
@@ -58,13 +64,13 @@ pub fn eval_file(run: &Path, world: &str, epsilon: f32, seed: u64) -> PathBuf {
 /// A baseline's evaluation file inside its replica folder.
 pub fn baseline_eval_file(replica: &Path, world: &str, seed: u64) -> PathBuf {
     replica
-        .join("eval")
+        .join(EVAL_DIR)
         .join(format!("{}__seed-{seed}.json", world_label(world)))
 }
 
 /// A validation drive of one kept checkpoint.
 pub fn validation_file(run: &Path, step: u64, seed: u64) -> PathBuf {
-    run.join("validation")
+    run.join(VALIDATION_DIR)
         .join(format!("step-{step:07}__seed-{seed}.json"))
 }
 

@@ -73,7 +73,7 @@ impl Task {
 /// What is done of `task`, in words, from its files.
 pub fn progress(spec: &SweepSpec, sweep: &Path, task: &Task) -> String {
     let dir = task.dir(spec, sweep);
-    let drives = std::fs::read_dir(dir.join("eval")).map_or(0, |d| d.count());
+    let drives = std::fs::read_dir(dir.join(layout::EVAL_DIR)).map_or(0, |d| d.count());
     let protocol = &spec.evaluation;
     let per_world = protocol.seeds.len() * protocol.worlds.len();
     match task {
@@ -154,7 +154,7 @@ pub fn run_all(
     let failures = Mutex::new(Vec::new());
     let total = tasks.len();
     let bar = crate::progress::bar(total as u64, 0, "tasks");
-    let log = |line: String| crate::progress::log(Some(&bar), &line);
+    let log = |line: String| crate::progress::log(&bar, &line);
     std::thread::scope(|scope| {
         for _ in 0..jobs.min(total).max(1) {
             scope.spawn(|| {

@@ -103,7 +103,7 @@ pub fn train(
 /// starts again from step 0: they drove weights that are gone, and the sweep reuses any drive
 /// file it finds.
 fn forget_drives_of_lost_weights(dir: &Path) -> Result<(), String> {
-    for folder in ["validation", "eval"] {
+    for folder in [layout::VALIDATION_DIR, layout::EVAL_DIR] {
         match std::fs::remove_dir_all(dir.join(folder)) {
             Err(e) if e.kind() != std::io::ErrorKind::NotFound => {
                 return Err(format!("removing {}: {e}", dir.join(folder).display()));

@@ -180,6 +180,18 @@ impl<B: Body> Job<B> {
     /// Writes what earlier writes failed to: waiting metrics records, then a due save. Ok when
     /// nothing waits any more.
     pub fn flush(&mut self) -> Result<(), JobError> {
+        // A periodic save that failed off the loop is due again, and its error is this call's,
+        // as a failed save on the loop would be.
+        let finished = self
+            .writer
+            .lock()
+            .unwrap_or_else(|e| e.into_inner())
+            .as_ref()
+            .is_some_and(std::thread::JoinHandle::is_finished);
+        if finished && let Err(e) = self.wait_for_writer() {
+            self.save_due = true;
+            return Err(e);
+        }
         if !self.pending.is_empty() {
             self.dir
                 .append_metrics(&self.pending)
@@ -211,9 +223,9 @@ impl<B: Body> Job<B> {
     /// A periodic save, off the caller's thread: the files' bytes are made here (the state of
     /// this step), and a thread writes and syncs them, so that a loop that must keep its pace
     /// (the robot's 5 Hz, whose watchdog stops the base after 0.6 s) does not wait for the
-    /// disk. The checkpoint of a 50,000-transition replay is about 240 MB; writing and
-    /// syncing it takes seconds on a robot's SD card. The save before it must have finished:
-    /// if it failed, that failure is returned here and this save stays due.
+    /// disk: the checkpoint of a 50,000-transition replay is about 240 MB, and issue 14 saw
+    /// the watchdog stop the base while the loop wrote and synced it. The save before it must
+    /// have finished: if it failed, that failure is returned here and this save stays due.
     fn save_in_background(&self) -> Result<(), JobError> {
         self.wait_for_writer()?;
         let files = self.files_to_save()?;

@@ -163,17 +163,9 @@ impl<B: Body> Trainer<B> {
             .map_err(|e| TrainError::Config(e.within("memory")))?;
         let mut stack = FrameStack::new(n).map_err(|e| TrainError::Config(e.within("memory")))?;
         let sensors = body.sense()?;
-        let mut frame = fusion::fuse(&sensors, &config.fusion);
+        let mut frame = Frame::zeros();
         let novelty = NoveltyMemory::default();
-        visit_band::draw(
-            &mut frame,
-            &sensors,
-            body.pose(),
-            &novelty,
-            0,
-            &config.fusion,
-            &config.reward,
-        );
+        fuse_with_visits(&sensors, body.pose(), &novelty, 0, &config, &mut frame);
         stack.push(&frame);
         replay.push_first_frame(&frame);
         Ok(Self {
@@ -287,15 +279,14 @@ impl<B: Body> Trainer<B> {
     /// or counted.
     pub fn restart_stream(&mut self) -> Result<(), BodyError> {
         let sensors = self.body.sense()?;
-        fusion::fuse_into(&sensors, &self.config.fusion, &mut self.frame);
-        visit_band::draw(
-            &mut self.frame,
+        let pose = self.body.pose();
+        fuse_with_visits(
             &sensors,
-            self.body.pose(),
+            pose,
             &self.novelty,
             self.step,
-            &self.config.fusion,
-            &self.config.reward,
+            &self.config,
+            &mut self.frame,
         );
         self.stack = FrameStack::new(self.config.memory.stack_frames)
             .expect("the run's memory size was checked when it started");
@@ -351,20 +342,18 @@ impl<B: Body> Trainer<B> {
         let sensors = self.body.sense()?;
         self.step += 1;
         let pose = self.body.pose();
-        let novelty_bonus = self.novelty.visit(pose, self.step, &self.config.reward);
-        if self.config.fusion.visit_rows > 0 && self.config.reward.novelty_bonus == 0.0 {
-            // The visit band needs the visits even where they earn nothing.
-            self.novelty.enter(pose, self.step, &self.config.reward);
-        }
-        fusion::fuse_into(&sensors, &self.config.fusion, &mut self.frame);
-        visit_band::draw(
-            &mut self.frame,
+        // The visits are kept when the bonus pays for them or the visit band shows them.
+        let (rewards, fusion) = (&self.config.reward, &self.config.fusion);
+        let novel = (rewards.novelty_bonus != 0.0 || fusion.visit_rows > 0)
+            && self.novelty.enter(pose, self.step, rewards);
+        let novelty_bonus = if novel { rewards.novelty_bonus } else { 0.0 };
+        fuse_with_visits(
             &sensors,
             pose,
             &self.novelty,
             self.step,
-            &self.config.fusion,
-            &self.config.reward,
+            &self.config,
+            &mut self.frame,
         );
         // Eq. 6, plus the novelty bonus and the reversal penalty when the run turns them on
         // (both 0 in the paper's reward).
@@ -469,4 +458,26 @@ impl<B: Body> Trainer<B> {
         };
         action
     }
+}
+
+/// The fused frame of `sensors` (paper Algorithm 1) with the visit band drawn over its top rows
+/// when the run has one (`mdrl_core::visit_band`), for a body at `pose` after step `step`.
+fn fuse_with_visits(
+    sensors: &mdrl_core::RawSensors,
+    pose: Pose,
+    novelty: &NoveltyMemory,
+    step: u64,
+    config: &RunConfig,
+    frame: &mut Frame,
+) {
+    fusion::fuse_into(sensors, &config.fusion, frame);
+    visit_band::draw(
+        frame,
+        sensors,
+        pose,
+        novelty,
+        step,
+        &config.fusion,
+        &config.reward,
+    );
 }

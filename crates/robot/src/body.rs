@@ -604,10 +604,9 @@ fn kobuki_loop(link: Box<dyn Link>, shared: &Shared, tick: Duration) {
         for command in state.pending.drain(..) {
             bytes.extend(command.frame());
         }
-        let urgent_only = !due;
         state.urgent = false;
         drop(state);
-        if !urgent_only {
+        if due {
             next_send += tick;
             let sent_at = Instant::now();
             if next_send <= sent_at {

@@ -12,11 +12,12 @@
 //! counts the frames lost by their sequence numbers. `mdrl emulate` sends this format; `tcp:` sources are read as framed
 //! when their first bytes are the magic, and as raw otherwise (a camera tool's own stream).
 
+use std::collections::VecDeque;
 use std::io::{self, Read};
 
 use mdrl_core::CameraConfig;
 
-use crate::depth_source::{DepthError, DepthSource, RawDepthReader, pool_millimetres};
+use crate::depth_source::{DepthError, DepthSource, RawDepthReader, pool_millimetres, read_whole};
 
 /// The first bytes of every framed frame.
 pub const MAGIC: [u8; 4] = *b"MDEP";
@@ -44,19 +45,37 @@ pub fn encode(width: u16, height: u16, sequence: u32, millimetres: &[u16]) -> Ve
     out
 }
 
+/// A stream with bytes to read again in front of it: the rest of a dropped frame, which may
+/// hold the next frame's start.
+#[derive(Debug)]
+struct Again<R> {
+    again: VecDeque<u8>,
+    reader: R,
+}
+
+impl<R: Read> Read for Again<R> {
+    fn read(&mut self, out: &mut [u8]) -> io::Result<usize> {
+        if self.again.is_empty() {
+            return self.reader.read(out);
+        }
+        let n = self.again.len().min(out.len());
+        for (slot, byte) in out.iter_mut().zip(self.again.drain(..n)) {
+            *slot = byte;
+        }
+        Ok(n)
+    }
+}
+
 /// Reads the framed stream from `R`, expecting frames of the size given.
 #[derive(Debug)]
 pub struct FramedDepthReader<R> {
-    reader: R,
+    reader: Again<R>,
     given: (usize, usize),
     valid: core::ops::RangeInclusive<f32>,
     /// Bytes of the magic already consumed by the caller (auto-detection), at the start.
     magic_read: bool,
     next_sequence: Option<u32>,
     payload: Vec<u8>,
-    /// Bytes to read again before the stream's (the rest of a dropped frame, which may hold
-    /// the next frame's start).
-    again: Vec<u8>,
     /// The break being scanned past is already counted (a dropped frame).
     counted: bool,
     /// Times the reader lost the frame boundary and found it again.
@@ -71,39 +90,19 @@ impl<R: Read> FramedDepthReader<R> {
     pub fn new(reader: R, (width, height): (usize, usize), magic_read: bool) -> Self {
         let camera = CameraConfig::default();
         Self {
-            reader,
+            reader: Again {
+                again: VecDeque::new(),
+                reader,
+            },
             given: (width, height),
             valid: camera.min_range_m..=camera.max_range_m,
             magic_read,
             next_sequence: None,
             payload: Vec::new(),
-            again: Vec::new(),
             counted: false,
             resyncs: 0,
             missed: 0,
         }
-    }
-
-    /// Reads exactly `out.len()` bytes; `Ok(false)` at a clean end before the first byte.
-    fn read_exact_or_end(&mut self, out: &mut [u8]) -> Result<bool, DepthError> {
-        let mut got = self.again.len().min(out.len());
-        out[..got].copy_from_slice(&self.again[..got]);
-        self.again.drain(..got);
-        while got < out.len() {
-            match self.reader.read(&mut out[got..]) {
-                Ok(0) if got == 0 => return Ok(false),
-                Ok(0) => {
-                    return Err(DepthError::ShortRead {
-                        got,
-                        expected: out.len(),
-                    });
-                }
-                Ok(n) => got += n,
-                Err(e) if e.kind() == io::ErrorKind::Interrupted => {}
-                Err(e) => return Err(DepthError::Io(e)),
-            }
-        }
-        Ok(true)
     }
 
     /// Reads up to and through the next magic, scanning past anything else (counted as a
@@ -113,15 +112,11 @@ impl<R: Read> FramedDepthReader<R> {
             return Ok(());
         }
         let mut window = [0u8; 4];
-        if !self.read_exact_or_end(&mut window)? {
-            return Err(DepthError::EndOfStream);
-        }
+        read_whole(&mut self.reader, &mut window)?;
         let mut skipped = false;
         while window != MAGIC {
             let mut byte = [0u8; 1];
-            if !self.read_exact_or_end(&mut byte)? {
-                return Err(DepthError::EndOfStream);
-            }
+            read_whole(&mut self.reader, &mut byte)?;
             window.rotate_left(1);
             window[3] = byte[0];
             skipped = true;
@@ -137,9 +132,7 @@ impl<R: Read> DepthSource for FramedDepthReader<R> {
         loop {
             self.find_magic()?;
             let mut rest = [0u8; HEADER_LEN - 4];
-            if !self.read_exact_or_end(&mut rest)? {
-                return Err(DepthError::EndOfStream);
-            }
+            read_whole(&mut self.reader, &mut rest)?;
             let width = usize::from(u16::from_le_bytes([rest[0], rest[1]]));
             let height = usize::from(u16::from_le_bytes([rest[2], rest[3]]));
             let sequence = u32::from_le_bytes([rest[4], rest[5], rest[6], rest[7]]);
@@ -156,20 +149,16 @@ impl<R: Read> DepthSource for FramedDepthReader<R> {
                 });
             }
             self.payload.resize(2 * width * height, 0);
-            let mut payload = std::mem::take(&mut self.payload);
-            let whole = self.read_exact_or_end(&mut payload);
-            self.payload = payload;
-            if !whole? {
-                return Err(DepthError::EndOfStream);
-            }
+            read_whole(&mut self.reader, &mut self.payload)?;
             if fnv1a(&self.payload) != hash {
                 // A cut frame that ran into the next: drop it, and look for the next frame's
                 // magic from its second byte on.
                 self.resyncs += 1;
                 self.counted = true;
-                let mut again = self.payload[1..].to_vec();
-                again.append(&mut self.again);
-                self.again = again;
+                let again = &mut self.reader.again;
+                for &byte in self.payload[1..].iter().rev() {
+                    again.push_front(byte);
+                }
                 continue;
             }
             if let Some(expected) = self.next_sequence {

@@ -231,23 +231,29 @@ impl<R: Read> RawDepthReader<R> {
     }
 
     fn fill(&mut self) -> Result<(), DepthError> {
-        let mut got = 0;
-        while got < self.buf.len() {
-            match self.reader.read(&mut self.buf[got..]) {
-                Ok(0) if got == 0 => return Err(DepthError::EndOfStream),
-                Ok(0) => {
-                    return Err(DepthError::ShortRead {
-                        got,
-                        expected: self.buf.len(),
-                    });
-                }
-                Ok(n) => got += n,
-                Err(e) if e.kind() == io::ErrorKind::Interrupted => {}
-                Err(e) => return Err(DepthError::Io(e)),
-            }
-        }
-        Ok(())
+        read_whole(&mut self.reader, &mut self.buf)
     }
+}
+
+/// Fills `out` from `reader`: [`DepthError::EndOfStream`] when the stream ends before its first
+/// byte, [`DepthError::ShortRead`] when it ends inside.
+pub(crate) fn read_whole(reader: &mut impl Read, out: &mut [u8]) -> Result<(), DepthError> {
+    let mut got = 0;
+    while got < out.len() {
+        match reader.read(&mut out[got..]) {
+            Ok(0) if got == 0 => return Err(DepthError::EndOfStream),
+            Ok(0) => {
+                return Err(DepthError::ShortRead {
+                    got,
+                    expected: out.len(),
+                });
+            }
+            Ok(n) => got += n,
+            Err(e) if e.kind() == io::ErrorKind::Interrupted => {}
+            Err(e) => return Err(DepthError::Io(e)),
+        }
+    }
+    Ok(())
 }
 
 impl<R: Read> DepthSource for RawDepthReader<R> {

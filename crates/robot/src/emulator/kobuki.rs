@@ -266,8 +266,7 @@ impl KobukiEmulator {
     /// The gyro as it reads now: the heading since power-on, in hundredths of a degree within
     /// ±180°, and no rate or acceleration (the host reads only the heading).
     pub fn inertia(&self) -> Inertia {
-        use core::f64::consts::{PI, TAU};
-        let degrees = ((self.heading_rad + PI).rem_euclid(TAU) - PI).to_degrees();
+        let degrees = crate::kobuki::odometry::wrap(self.heading_rad).to_degrees();
         Inertia {
             angle_centideg: (degrees * 100.0).round().clamp(-18_000.0, 18_000.0) as i16,
             ..Inertia::default()
@@ -396,7 +395,7 @@ mod tests {
             now += dt;
             let frame = base.feedback_frame();
             host.receive(now, &frame);
-            let core = host_reads_core(&frame);
+            let core = host_reads(&frame);
             wheels_only.update(core.left_encoder, core.right_encoder);
         };
         read(&base, &mut host);
@@ -423,15 +422,6 @@ mod tests {
             (drifted.x.powi(2) + drifted.y.powi(2)).sqrt() > 0.2 && drifted.yaw.abs() > 0.25,
             "without the gyro the 5 % slip shows: {drifted:?}"
         );
-    }
-
-    /// The core sensors of a frame that may carry other packets too.
-    fn host_reads_core(frame: &[u8]) -> CoreSensors {
-        let payloads: Vec<_> = FrameParser::new().feed(frame).collect();
-        Feedback::decode(payloads[0].as_ref().expect("a good frame"))
-            .unwrap()
-            .core
-            .expect("core sensors")
     }
 
     #[test]

@@ -82,11 +82,10 @@ impl KobukiHost {
                     inertia,
                     ..
                 }) => {
-                    let gyro = inertia.map(|i| f64::from(i.angle_centideg) / 100.0);
                     self.odometry.update_with_gyro(
                         core.left_encoder,
                         core.right_encoder,
-                        gyro.map(f64::to_radians),
+                        inertia.map(|i| f64::from(i.angle_rad())),
                     );
                     self.bumped |= core.any_bumper();
                     self.latest = Some(core);

@@ -134,7 +134,7 @@ pub fn tick_delta(last: u16, current: u16) -> i16 {
 }
 
 /// Wraps into (−π, π] in f64, like [`mdrl_core::normalize_angle`] does in f32.
-fn wrap(angle: f64) -> f64 {
+pub(crate) fn wrap(angle: f64) -> f64 {
     use core::f64::consts::{PI, TAU};
     let a = angle % TAU;
     if a > PI {
