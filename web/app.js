@@ -17,13 +17,16 @@ async function webgpuBundle() {
   if (backendAsked === "cpu" || !navigator.gpu) return null;
   try {
     if (!(await navigator.gpu.requestAdapter())) return null;
-    // The WebGPU bundle is built only on request (scripts/build_web.sh --webgpu).
-    const built = await fetch("./pkg-webgpu/mdrl_web.js", { method: "HEAD" });
+    // The WebGPU bundle is built only on request (scripts/build_web.sh --webgpu). fetch()
+    // resolves against the page's address (/), import() against this module's (/web/), so the
+    // address is made from import.meta.url for both.
+    const bundleUrl = new URL("./pkg-webgpu/mdrl_web.js", import.meta.url).href;
+    const built = await fetch(bundleUrl, { method: "HEAD" });
     if (!built.ok) {
       gpuError = "the WebGPU bundle is not built: bash scripts/serve.sh --webgpu (or scripts/build_web.sh --webgpu) builds it";
       return null;
     }
-    const module = await import("./pkg-webgpu/mdrl_web.js");
+    const module = await import(bundleUrl);
     await module.default();
     return module;
   } catch (error) {
