@@ -32,6 +32,9 @@ pub enum Command {
     Plot(PlotArgs),
     /// Train and evaluate a grid of configs × seeds under a fixed protocol (resumable).
     Sweep(SweepArgs),
+    /// One task of a sweep submitted to Slurm: what the sbatch scripts of `mdrl sweep
+    /// --executor slurm` run, one array task each.
+    SweepTask(SweepTaskArgs),
     /// Draw a sweep's learning curves and evaluation tables from its run files.
     Report(ReportArgs),
     /// Serve the browser demo and the training API (REST and Server-Sent Events).
@@ -181,8 +184,68 @@ pub struct SweepArgs {
           value_parser = clap::value_parser!(u64).range(1..=256))]
     pub jobs: u64,
     /// Check the sweep file and list its tasks with what is done of each; train nothing.
-    #[arg(long)]
+    #[arg(long, conflicts_with = "status")]
     pub dry_run: bool,
+    /// Show each task's state: what its files say is done and, for a sweep submitted to Slurm,
+    /// its job's state (from squeue, and sacct or scontrol), with the log tail of a failed one.
+    #[arg(long)]
+    pub status: bool,
+    /// Where the tasks run: on this machine, or as Slurm jobs (a job array that trains, one
+    /// task per run, and a dependent array that evaluates).
+    #[arg(long, value_enum, default_value = "local")]
+    pub executor: SweepExecutor,
+    /// Slurm: the partition (sbatch --partition).
+    #[arg(long, value_name = "P")]
+    pub partition: Option<String>,
+    /// Slurm: the account charged (sbatch --account).
+    #[arg(long, value_name = "A")]
+    pub account: Option<String>,
+    /// Slurm: each task's time limit, in any form sbatch takes (e.g. 2:00:00). A task gets
+    /// SIGTERM 120 s before it, checkpoints, and is requeued.
+    #[arg(long, value_name = "T")]
+    pub time: Option<String>,
+    /// Slurm: CPUs per task (sbatch --cpus-per-task; the task's compute threads).
+    #[arg(long, value_name = "C", value_parser = clap::value_parser!(u32).range(1..=1024))]
+    pub cpus: Option<u32>,
+    /// Slurm: generic resources per task (sbatch --gres, e.g. gpu:1).
+    #[arg(long, value_name = "G")]
+    pub gres: Option<String>,
+    /// Slurm: a further sbatch option, written into both scripts as is (repeatable), e.g.
+    /// --sbatch-arg=--qos=long.
+    #[arg(long = "sbatch-arg", value_name = "ARG", allow_hyphen_values = true)]
+    pub sbatch_args: Vec<String>,
+}
+
+/// Where a sweep's tasks run.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum SweepExecutor {
+    /// On this machine, `--jobs` at a time.
+    Local,
+    /// As Slurm jobs, `--jobs` array tasks at a time.
+    Slurm,
+}
+
+#[derive(Debug, clap::Args)]
+pub struct SweepTaskArgs {
+    /// The sweep directory (with the sweep.json and configs/ its sweep pinned).
+    #[arg(value_name = "SWEEP_DIR")]
+    pub dir: PathBuf,
+    /// Which stage's task: `train` (one per run) or `evaluate` (one per run and baseline
+    /// replica; a run must be trained).
+    #[arg(long, value_enum)]
+    pub stage: SweepStage,
+    /// The task's index in its stage (the array task id, SLURM_ARRAY_TASK_ID).
+    #[arg(long, allow_negative_numbers = true)]
+    pub index: u64,
+}
+
+/// A stage of a sweep on Slurm.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum SweepStage {
+    /// Training: the job array, one task per run.
+    Train,
+    /// Evaluation: the dependent job array, one task per run and per baseline replica.
+    Evaluate,
 }
 
 #[derive(Debug, clap::Args)]

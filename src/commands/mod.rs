@@ -9,5 +9,6 @@ pub mod sense;
 pub mod serve;
 pub mod sim;
 pub mod sweep;
+pub mod sweep_task;
 pub mod train;
 pub mod worlds;

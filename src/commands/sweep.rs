@@ -6,28 +6,40 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 
-use crate::cli::SweepArgs;
+use crate::cli::{SweepArgs, SweepExecutor};
 use crate::sweep::layout::SPEC_FILE;
 use crate::sweep::local;
+use crate::sweep::slurm::{self, script::SlurmOptions};
 use crate::sweep::spec::SweepSpec;
 use crate::world_arg;
 
 pub fn run(args: SweepArgs) -> Result<(), String> {
+    let options = slurm_options(&args)?;
     let spec = read_spec(&args.sweep)?;
     let dir = args
         .out
         .clone()
         .unwrap_or_else(|| PathBuf::from("results").join(&spec.name));
+    if args.status {
+        use std::io::Write as _;
+        let mut out = std::io::stdout().lock();
+        for line in crate::sweep::status::lines(&spec, &dir) {
+            if writeln!(out, "{line}").is_err() {
+                break;
+            }
+        }
+        return Ok(());
+    }
     if args.dry_run {
         use std::io::Write as _;
         let mut out = std::io::stdout().lock();
-        for task in local::Task::all(&spec) {
+        for task in crate::sweep::task::Task::all(&spec) {
             // A reader that stops early (`| head`) is not an error.
             if writeln!(
                 out,
                 "{}: {}",
                 task.label(&spec),
-                local::progress(&spec, &dir, &task)
+                crate::sweep::task::progress(&spec, &dir, &task)
             )
             .is_err()
             {
@@ -35,6 +47,9 @@ pub fn run(args: SweepArgs) -> Result<(), String> {
             }
         }
         return Ok(());
+    }
+    if args.executor == SweepExecutor::Slurm {
+        return submit_to_slurm(&args, &spec, &dir, &options);
     }
     pin_spec(&args.sweep, &spec, &dir)?;
     let configs = crate::sweep::pinned_configs::pin(&spec, &dir)
@@ -72,6 +87,65 @@ pub fn run(args: SweepArgs) -> Result<(), String> {
     println!(
         "sweep {} complete; draw it with `mdrl report {}`",
         spec.name,
+        dir.display()
+    );
+    Ok(())
+}
+
+/// The Slurm flags; refused with the local executor, which has no use for them.
+fn slurm_options(args: &SweepArgs) -> Result<SlurmOptions, String> {
+    let options = SlurmOptions {
+        partition: args.partition.clone(),
+        account: args.account.clone(),
+        time: args.time.clone(),
+        cpus: args.cpus,
+        gres: args.gres.clone(),
+        extra: args.sbatch_args.clone(),
+    };
+    if args.executor == SweepExecutor::Local && options != SlurmOptions::default() {
+        let flag = [
+            (options.partition.is_some(), "--partition"),
+            (options.account.is_some(), "--account"),
+            (options.time.is_some(), "--time"),
+            (options.cpus.is_some(), "--cpus"),
+            (options.gres.is_some(), "--gres"),
+            (!options.extra.is_empty(), "--sbatch-arg"),
+        ]
+        .into_iter()
+        .find_map(|(given, flag)| given.then_some(flag))
+        .expect("one option differs from the default");
+        return Err(format!("{flag} is for --executor slurm"));
+    }
+    Ok(options)
+}
+
+/// Pins the sweep as the local executor does, writes its two sbatch scripts and submits them.
+/// Whether sbatch takes them is asked first, so a refusal leaves the sweep directory as it was
+/// (a new one is not even made).
+fn submit_to_slurm(
+    args: &SweepArgs,
+    spec: &SweepSpec,
+    dir: &Path,
+    options: &SlurmOptions,
+) -> Result<(), String> {
+    slurm::check_submittable(spec, dir, options, args.jobs as usize)?;
+    pin_spec(&args.sweep, spec, dir)?;
+    crate::sweep::pinned_configs::pin(spec, dir)
+        .map_err(|e| format!("SWEEP {}: {e}", args.sweep.display()))?;
+    let submitted = slurm::submit(spec, dir, options, args.jobs as usize)?;
+    println!(
+        "sweep {} submitted to Slurm: training job {} ({} tasks, {} at a time), evaluation job {} ({} tasks, after it)",
+        spec.name,
+        submitted.train_job,
+        submitted.train_tasks,
+        args.jobs,
+        submitted.evaluate_job,
+        submitted.evaluate_tasks
+    );
+    println!(
+        "scripts and logs in {}; follow it with `mdrl sweep {} --out {} --status`",
+        dir.join(slurm::SLURM_DIR).display(),
+        args.sweep.display(),
         dir.display()
     );
     Ok(())

@@ -6,5 +6,8 @@ pub mod layout;
 pub mod local;
 pub mod pinned_configs;
 pub mod provenance;
+pub mod slurm;
 pub mod spec;
+pub mod status;
+pub mod task;
 pub mod train_task;

@@ -1,0 +1,310 @@
+//! The sbatch scripts of a sweep on Slurm, one per stage, written into `DIR/slurm/` so that
+//! people can read them and submit them again by hand.
+//!
+//! Each array task runs `mdrl sweep-task DIR --stage STAGE --index $SLURM_ARRAY_TASK_ID` in the
+//! background and forwards a SIGTERM to it: Slurm sends one to the batch shell 120 s before the
+//! time limit (`--signal=B:TERM@120`), and to every process of the job when it preempts,
+//! requeues or cancels it. The task then saves its checkpoint and exits with
+//! [`EXIT_INTERRUPTED`]. If the job is still RUNNING at that point, the signal was the time
+//! limit's warning, and the script requeues its own task (`--requeue` allows it); if Slurm is
+//! already ending the job (a requeue or a preemption, which requeue it themselves, or a
+//! cancel, which must not be undone), its state is no longer RUNNING and the script leaves it
+//! alone. A requeued task finds its checkpoint and resumes.
+
+use std::path::{Path, PathBuf};
+
+/// The exit status of a task stopped by a signal after saving its checkpoint (EX_TEMPFAIL).
+pub const EXIT_INTERRUPTED: u8 = 75;
+
+/// How far ahead of its time limit a task is warned.
+pub const WARNING_S: u32 = 120;
+
+/// The sbatch options both stages share, from the command line.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct SlurmOptions {
+    /// `--partition`.
+    pub partition: Option<String>,
+    /// `--account`.
+    pub account: Option<String>,
+    /// `--time`.
+    pub time: Option<String>,
+    /// `--cpus-per-task` (1 where not given: one task is one training run's compute).
+    pub cpus: Option<u32>,
+    /// `--gres`.
+    pub gres: Option<String>,
+    /// Further options, each written as an `#SBATCH` line.
+    pub extra: Vec<String>,
+}
+
+impl SlurmOptions {
+    /// Refuses a value that cannot go into a script line, naming its flag.
+    pub fn check(&self) -> Result<(), String> {
+        let named = [
+            ("--partition", &self.partition),
+            ("--account", &self.account),
+            ("--time", &self.time),
+            ("--gres", &self.gres),
+        ];
+        for (flag, value) in named {
+            if let Some(value) = value {
+                check_word(flag, value)?;
+            }
+        }
+        for value in &self.extra {
+            check_word("--sbatch-arg", value)?;
+            if !value.starts_with('-') {
+                return Err(format!(
+                    "--sbatch-arg {value:?}: expected an sbatch option (e.g. --qos=long)"
+                ));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// A value for one `#SBATCH` line: no whitespace (sbatch reads the line's first word) and
+/// nothing empty.
+fn check_word(flag: &str, value: &str) -> Result<(), String> {
+    if value.is_empty() || value.chars().any(|c| c.is_whitespace() || c.is_control()) {
+        return Err(format!(
+            "{flag} {value:?}: expected one word, without spaces or line breaks"
+        ));
+    }
+    Ok(())
+}
+
+/// A stage's script.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Stage {
+    /// One task per run.
+    Train,
+    /// One task per run and baseline replica, after every training task succeeded.
+    Evaluate,
+}
+
+impl Stage {
+    /// The name used in the script's file, its job name and `mdrl sweep-task --stage`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Stage::Train => "train",
+            Stage::Evaluate => "evaluate",
+        }
+    }
+
+    /// The script's file name in `DIR/slurm/`.
+    pub fn script_file(self) -> String {
+        format!("{}.sbatch", self.name())
+    }
+
+    /// The log of array task `index` of job `job`, relative to `DIR/slurm/logs/` (sbatch's
+    /// `%A_%a`).
+    pub fn log_file(self, job: &str, index: usize) -> String {
+        format!("{}-{job}_{index}.log", self.name())
+    }
+}
+
+/// Everything a script needs.
+pub struct ScriptInput<'a> {
+    /// The sweep's name (for the job name).
+    pub sweep_name: &'a str,
+    /// The sweep directory, absolute.
+    pub dir: &'a Path,
+    /// The working directory the tasks run in (where relative world paths resolve), absolute.
+    pub workdir: PathBuf,
+    /// The `mdrl` binary the tasks run, absolute.
+    pub mdrl: PathBuf,
+    /// Tasks in the stage (array indices 0 to tasks − 1).
+    pub tasks: usize,
+    /// Array tasks run at once (`%K`), from `--jobs`.
+    pub at_once: usize,
+    /// The sbatch options.
+    pub options: &'a SlurmOptions,
+}
+
+/// A path as one bash word, in single quotes.
+fn quoted(path: &Path) -> String {
+    format!("'{}'", path.display().to_string().replace('\'', r"'\''"))
+}
+
+/// The stage's sbatch script.
+pub fn render(stage: Stage, input: &ScriptInput) -> String {
+    let dir = input.dir.display();
+    let mut sbatch = vec![
+        format!("--job-name=mdrl-{}-{}", input.sweep_name, stage.name()),
+        format!(
+            "--array=0-{}%{}",
+            input.tasks.saturating_sub(1),
+            input.at_once.max(1)
+        ),
+        format!("--output={dir}/slurm/logs/{}-%A_%a.log", stage.name()),
+        "--open-mode=append".to_string(),
+        format!("--chdir={}", input.workdir.display()),
+        "--requeue".to_string(),
+        format!("--signal=B:TERM@{WARNING_S}"),
+        format!("--cpus-per-task={}", input.options.cpus.unwrap_or(1)),
+    ];
+    if stage == Stage::Evaluate {
+        // Without every run trained there is nothing to evaluate: the job goes rather than
+        // waiting for ever.
+        sbatch.push("--kill-on-invalid-dep=yes".to_string());
+    }
+    let o = input.options;
+    for (flag, value) in [
+        ("partition", &o.partition),
+        ("account", &o.account),
+        ("time", &o.time),
+        ("gres", &o.gres),
+    ] {
+        if let Some(value) = value {
+            sbatch.push(format!("--{flag}={value}"));
+        }
+    }
+    sbatch.extend(o.extra.iter().cloned());
+
+    let resubmit = match stage {
+        Stage::Train => format!("sbatch --parsable {dir}/slurm/{}", stage.script_file()),
+        Stage::Evaluate => format!(
+            "sbatch --parsable --dependency=afterok:TRAIN_JOB {dir}/slurm/{}",
+            stage.script_file()
+        ),
+    };
+    let what = match stage {
+        Stage::Train => "trains one run (a config x seed)",
+        Stage::Evaluate => {
+            "chooses one run's weights by the checkpoint rule and evaluates them, or evaluates one baseline replica"
+        }
+    };
+    let mut text = format!(
+        "#!/bin/bash\n\
+         # Sweep {name}, stage {stage}: written by `mdrl sweep --executor slurm`. Array task i\n\
+         # {what}: task i of `mdrl sweep {dir}/sweep.json --out {dir} --status`.\n\
+         # Submit again by hand with: {resubmit}\n\
+         # Finished tasks return at once; interrupted ones resume from their checkpoints.\n",
+        name = input.sweep_name,
+        stage = stage.name(),
+    );
+    for option in &sbatch {
+        text.push_str(&format!("#SBATCH {option}\n"));
+    }
+    text.push_str(&format!(
+        r#"
+set -u
+export RAYON_NUM_THREADS="${{SLURM_CPUS_PER_TASK:-1}}"
+echo "task ${{SLURM_ARRAY_TASK_ID}} of job ${{SLURM_ARRAY_JOB_ID}} on $(hostname), restart ${{SLURM_RESTART_COUNT:-0}}, $(date -u +%FT%TZ)"
+{mdrl} sweep-task {sweep} --stage {stage} --index "$SLURM_ARRAY_TASK_ID" &
+task=$!
+# A SIGTERM (the time limit's warning, a requeue, a preemption, a cancel) goes to the task,
+# which checkpoints and exits {interrupted}.
+trap 'kill -TERM "$task" 2> /dev/null' TERM
+while :; do
+  wait "$task"
+  kill -0 "$task" 2> /dev/null || break
+done
+wait "$task"
+status=$?
+if [ "$status" = {interrupted} ]; then
+  state=$(squeue -h -j "$SLURM_JOB_ID" -o %T 2> /dev/null)
+  if [ "$state" = RUNNING ]; then
+    echo "stopped before the time limit: requeued to resume from the checkpoint"
+    scontrol requeue "$SLURM_JOB_ID"
+  fi
+fi
+exit "$status"
+"#,
+        mdrl = quoted(&input.mdrl),
+        sweep = quoted(input.dir),
+        stage = stage.name(),
+        interrupted = EXIT_INTERRUPTED,
+    ));
+    text
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn input<'a>(options: &'a SlurmOptions) -> ScriptInput<'a> {
+        ScriptInput {
+            sweep_name: "tiny",
+            dir: Path::new("/shared/results/tiny"),
+            workdir: PathBuf::from("/shared/mdrl"),
+            mdrl: PathBuf::from("/shared/bin/it's/mdrl"),
+            tasks: 4,
+            at_once: 2,
+            options,
+        }
+    }
+
+    #[test]
+    fn the_training_script_is_a_throttled_requeueable_array_with_the_options_given() {
+        let options = SlurmOptions {
+            partition: Some("gpu".into()),
+            time: Some("2:00:00".into()),
+            gres: Some("gpu:1".into()),
+            cpus: Some(4),
+            extra: vec!["--qos=long".into()],
+            ..SlurmOptions::default()
+        };
+        let text = render(Stage::Train, &input(&options));
+        for line in [
+            "#SBATCH --array=0-3%2",
+            "#SBATCH --requeue",
+            "#SBATCH --signal=B:TERM@120",
+            "#SBATCH --output=/shared/results/tiny/slurm/logs/train-%A_%a.log",
+            "#SBATCH --chdir=/shared/mdrl",
+            "#SBATCH --cpus-per-task=4",
+            "#SBATCH --partition=gpu",
+            "#SBATCH --time=2:00:00",
+            "#SBATCH --gres=gpu:1",
+            "#SBATCH --qos=long",
+        ] {
+            assert!(text.lines().any(|l| l == line), "{line} missing:\n{text}");
+        }
+        assert!(!text.contains("--account"));
+        assert!(!text.contains("kill-on-invalid-dep"));
+        // The binary's path is one quoted word, whatever it holds.
+        assert!(text.contains(
+            r"'/shared/bin/it'\''s/mdrl' sweep-task '/shared/results/tiny' --stage train"
+        ));
+        // Every #SBATCH line comes before the first command, or sbatch ignores it.
+        let lines: Vec<&str> = text.lines().collect();
+        let first_command = lines.iter().position(|l| l.starts_with("set -u")).unwrap();
+        let last_option = lines
+            .iter()
+            .rposition(|l| l.starts_with("#SBATCH"))
+            .unwrap();
+        assert!(last_option < first_command);
+    }
+
+    #[test]
+    fn the_evaluation_script_goes_when_training_failed() {
+        let options = SlurmOptions::default();
+        let text = render(Stage::Evaluate, &input(&options));
+        assert!(
+            text.lines()
+                .any(|l| l == "#SBATCH --kill-on-invalid-dep=yes")
+        );
+        assert!(text.lines().any(|l| l == "#SBATCH --cpus-per-task=1"));
+        assert!(text.contains("--stage evaluate"));
+    }
+
+    #[test]
+    fn a_value_that_would_break_its_line_is_refused_naming_the_flag() {
+        let spaced = SlurmOptions {
+            partition: Some("a b".into()),
+            ..SlurmOptions::default()
+        };
+        assert!(spaced.check().unwrap_err().starts_with("--partition"));
+        let broken = SlurmOptions {
+            extra: vec!["--qos=x\nrm -rf /".into()],
+            ..SlurmOptions::default()
+        };
+        assert!(broken.check().unwrap_err().starts_with("--sbatch-arg"));
+        let bare = SlurmOptions {
+            extra: vec!["qos=long".into()],
+            ..SlurmOptions::default()
+        };
+        assert!(bare.check().unwrap_err().starts_with("--sbatch-arg"));
+        assert!(SlurmOptions::default().check().is_ok());
+    }
+}

@@ -1,0 +1,258 @@
+//! Slurm's own commands, run as child processes: `sbatch` to submit, `squeue` for the jobs
+//! Slurm still holds, and `sacct` (where accounting is on) or `scontrol show job` (for the jobs
+//! slurmctld still remembers) for those that ended. Every failure is one line naming the tool.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+/// Where `tool` is on PATH, if it is.
+pub fn find_on_path(tool: &str) -> Option<PathBuf> {
+    let path = std::env::var_os("PATH")?;
+    std::env::split_paths(&path)
+        .map(|dir| dir.join(tool))
+        .find(|candidate| candidate.is_file())
+}
+
+/// The last non-empty line of a tool's error output: sbatch's reason, without its usage text.
+fn reason(stderr: &[u8]) -> String {
+    let text = String::from_utf8_lossy(stderr);
+    let lines: Vec<&str> = text
+        .lines()
+        .map(str::trim)
+        .filter(|l| !l.is_empty())
+        .collect();
+    match lines.as_slice() {
+        [] => "no reason given".to_string(),
+        [only] => only.to_string(),
+        // sbatch says `sbatch: error: invalid partition specified: X` and then
+        // `sbatch: error: Batch job submission failed: Invalid partition name specified`: both.
+        [.., before, last] => format!("{before}; {last}"),
+    }
+}
+
+/// Runs `sbatch` on `script` with `args` first; the job id (`--parsable` prints `ID` or
+/// `ID;CLUSTER`), or sbatch's reason for refusing.
+pub fn sbatch(script: &Path, args: &[String]) -> Result<String, String> {
+    let output = Command::new("sbatch")
+        .arg("--parsable")
+        .args(args)
+        .arg(script)
+        .output()
+        .map_err(|e| format!("sbatch cannot be run: {e}"))?;
+    if !output.status.success() {
+        return Err(format!(
+            "sbatch refused the job: {}",
+            reason(&output.stderr)
+        ));
+    }
+    let printed = String::from_utf8_lossy(&output.stdout);
+    let id = printed
+        .lines()
+        .last()
+        .and_then(|line| line.split(';').next())
+        .map(str::trim)
+        .unwrap_or_default();
+    if id.is_empty() || !id.chars().all(|c| c.is_ascii_digit()) {
+        return Err(format!("sbatch printed no job id: {printed:?}"));
+    }
+    Ok(id.to_string())
+}
+
+/// Asks sbatch whether it would take `script` (`--test-only`: slurmctld checks the partition,
+/// account, limits and resources, and nothing is queued).
+pub fn sbatch_would_take(script: &Path) -> Result<(), String> {
+    let output = Command::new("sbatch")
+        .arg("--test-only")
+        .arg(script)
+        .output()
+        .map_err(|e| format!("sbatch cannot be run: {e}"))?;
+    if output.status.success() {
+        Ok(())
+    } else {
+        Err(format!(
+            "sbatch refused the job: {}",
+            reason(&output.stderr)
+        ))
+    }
+}
+
+/// Cancels `job` (used when the second of two submissions fails, so no half-sweep is queued).
+pub fn scancel(job: &str) {
+    let _ = Command::new("scancel").arg(job).output();
+}
+
+/// The state of one array task of a job, as Slurm names it (PENDING, RUNNING, COMPLETED,
+/// FAILED, ...), with its reason where Slurm gives one.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct TaskState {
+    /// Slurm's state.
+    pub state: String,
+    /// Why it waits, or how it ended (squeue's reason, sacct's exit code).
+    pub detail: String,
+}
+
+/// Every array task Slurm knows of `jobs`, by (job id, array index): squeue for those it still
+/// holds, then sacct, or scontrol where accounting is off, for those that ended. Empty where
+/// none of the tools answers.
+pub fn array_states(jobs: &[&str]) -> BTreeMap<(String, usize), TaskState> {
+    let mut states = BTreeMap::new();
+    ended_states(jobs, &mut states);
+    // squeue's view is the newest: it overrides what the accounting says.
+    let list = jobs.join(",");
+    if let Ok(output) = Command::new("squeue")
+        .args(["-h", "-r", "-j", &list, "-o", "%i|%T|%r"])
+        .output()
+        && output.status.success()
+    {
+        for line in String::from_utf8_lossy(&output.stdout).lines() {
+            let fields: Vec<&str> = line.split('|').collect();
+            if let [id, state, reason] = fields.as_slice() {
+                for key in array_tasks(id) {
+                    states.insert(
+                        key,
+                        TaskState {
+                            state: state.to_string(),
+                            detail: reason.to_string(),
+                        },
+                    );
+                }
+            }
+        }
+    }
+    states
+}
+
+/// `JOB_INDEX`, or `JOB_[RANGES]` for array tasks not yet started, into (job, index) pairs.
+fn array_tasks(id: &str) -> Vec<(String, usize)> {
+    let Some((job, indices)) = id.trim().split_once('_') else {
+        return Vec::new();
+    };
+    let indices = indices.trim_start_matches('[').trim_end_matches(']');
+    expand_indices(indices)
+        .into_iter()
+        .map(|index| (job.to_string(), index))
+        .collect()
+}
+
+/// Slurm's array index list (`3`, `0-9%2`, `1,4-6`) as indices; the throttle `%K` is dropped.
+fn expand_indices(text: &str) -> Vec<usize> {
+    let list = text.split('%').next().unwrap_or_default();
+    let mut indices = Vec::new();
+    for part in list.split(',') {
+        let bounds: Option<(usize, usize)> = match part.split_once('-') {
+            Some((a, b)) => a.parse().ok().zip(b.parse().ok()),
+            None => part.parse().ok().map(|i| (i, i)),
+        };
+        // A list too long to be a sweep's is not expanded.
+        if let Some((first, last)) = bounds
+            && last >= first
+            && last - first < 100_000
+        {
+            indices.extend(first..=last);
+        }
+    }
+    indices
+}
+
+fn ended_states(jobs: &[&str], states: &mut BTreeMap<(String, usize), TaskState>) {
+    let list = jobs.join(",");
+    let sacct = Command::new("sacct")
+        .args(["-n", "-P", "-X", "-j", &list, "-o", "JobID,State,ExitCode"])
+        .output();
+    if let Ok(output) = sacct
+        && output.status.success()
+    {
+        for line in String::from_utf8_lossy(&output.stdout).lines() {
+            let fields: Vec<&str> = line.split('|').collect();
+            if let [id, state, exit] = fields.as_slice() {
+                for key in array_tasks(id) {
+                    states.insert(
+                        key,
+                        TaskState {
+                            // `CANCELLED by 0` → CANCELLED.
+                            state: state.split_whitespace().next().unwrap_or("").to_string(),
+                            detail: format!("exit code {exit}"),
+                        },
+                    );
+                }
+            }
+        }
+        return;
+    }
+    // No accounting: slurmctld remembers an ended job for MinJobAge seconds.
+    for job in jobs {
+        let Ok(output) = Command::new("scontrol")
+            .args(["show", "job", "-o", job])
+            .output()
+        else {
+            return;
+        };
+        for line in String::from_utf8_lossy(&output.stdout).lines() {
+            let fields: BTreeMap<&str, &str> = line
+                .split_whitespace()
+                .filter_map(|field| field.split_once('='))
+                .collect();
+            let (Some(array_job), Some(indices), Some(state)) = (
+                fields.get("ArrayJobId"),
+                fields.get("ArrayTaskId"),
+                fields.get("JobState"),
+            ) else {
+                continue;
+            };
+            let detail = match (fields.get("Reason"), fields.get("ExitCode")) {
+                (Some(reason), _) if *reason != "None" => reason.to_string(),
+                (_, Some(exit)) => format!("exit code {exit}"),
+                _ => String::new(),
+            };
+            for index in expand_indices(indices) {
+                states.insert(
+                    (array_job.to_string(), index),
+                    TaskState {
+                        state: state.to_string(),
+                        detail: detail.clone(),
+                    },
+                );
+            }
+        }
+    }
+}
+
+/// Whether any of `jobs` is still queued or running.
+pub fn any_active(jobs: &[&str]) -> bool {
+    let list = jobs.join(",");
+    Command::new("squeue")
+        .args(["-h", "-j", &list, "-o", "%i"])
+        .output()
+        .is_ok_and(|o| o.status.success() && !o.stdout.iter().all(u8::is_ascii_whitespace))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn array_task_ids_split_into_job_and_indices() {
+        let job = |indices: &[usize]| -> Vec<(String, usize)> {
+            indices.iter().map(|&i| ("123".to_string(), i)).collect()
+        };
+        assert_eq!(array_tasks("123_4"), job(&[4]));
+        assert_eq!(array_tasks(" 123_0 "), job(&[0]));
+        // Tasks not yet started, as sacct and scontrol list them.
+        assert_eq!(array_tasks("123_[2-5%2]"), job(&[2, 3, 4, 5]));
+        assert_eq!(array_tasks("123_[0,3-4]"), job(&[0, 3, 4]));
+        assert_eq!(expand_indices("0%1"), vec![0]);
+        // A plain job is no array task.
+        assert_eq!(array_tasks("123"), job(&[]));
+    }
+
+    #[test]
+    fn a_refusal_keeps_sbatch_s_last_two_lines() {
+        let stderr = b"sbatch: error: invalid partition specified: nosuch\nsbatch: error: Batch job submission failed: Invalid partition name specified\n";
+        assert_eq!(
+            reason(stderr),
+            "sbatch: error: invalid partition specified: nosuch; sbatch: error: Batch job submission failed: Invalid partition name specified"
+        );
+        assert_eq!(reason(b"\n"), "no reason given");
+    }
+}
