@@ -27,6 +27,9 @@ RUSTDOCFLAGS="-D warnings" cargo doc --workspace --no-deps
 step "native tests"
 cargo test --workspace
 
+step "the Slurm executor against a real single-node Slurm (slurm-wlm and munge)"
+bash scripts/slurm_test.sh
+
 step "wasm tests (node): the golden digest must match the native one"
 cargo test --target wasm32-unknown-unknown -p mdrl-sim --test golden_digest
 

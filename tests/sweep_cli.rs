@@ -305,6 +305,27 @@ fn bad_sweep_files_are_refused_naming_the_field() {
     assert!(e.contains("evaluation.worlds[1]"), "{e}");
     let e = refused("{\"name\": \"x\"}");
     assert!(e.contains("configs"), "{e}");
+    // Slurm's options without the Slurm executor, and a Slurm value that would break its
+    // script line, are refused naming the flag.
+    let good_path = tmp.0.join("good-flags.json");
+    std::fs::write(&good_path, &good).unwrap();
+    let out_dir = tmp.0.join("out");
+    let with_flags = |flags: &[&str]| {
+        let mut args = vec![
+            "sweep",
+            good_path.to_str().unwrap(),
+            "--out",
+            out_dir.to_str().unwrap(),
+        ];
+        args.extend_from_slice(flags);
+        let output = mdrl(&args);
+        assert_eq!(output.status.code(), Some(2));
+        String::from_utf8_lossy(&output.stderr).into_owned()
+    };
+    let e = with_flags(&["--partition", "gpu"]);
+    assert!(e.contains("--partition is for --executor slurm"), "{e}");
+    let e = with_flags(&["--executor", "slurm", "--time", "2 hours"]);
+    assert!(e.contains("--time"), "{e}");
     assert!(
         !tmp.0.join("out").exists(),
         "nothing written for a refused sweep"

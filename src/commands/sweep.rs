@@ -15,12 +15,10 @@ use crate::world_arg;
 
 pub fn run(args: SweepArgs) -> Result<(), String> {
     let options = slurm_options(&args)?;
-    let spec = read_spec(&args.sweep)?;
-    let dir = args
-        .out
-        .clone()
-        .unwrap_or_else(|| PathBuf::from("results").join(&spec.name));
     if args.status {
+        // What is done is read from the files; a world file gone since is no reason not to say.
+        let spec = parse_spec(&args.sweep, |_| Ok(()))?;
+        let dir = sweep_dir(&args, &spec);
         use std::io::Write as _;
         let mut out = std::io::stdout().lock();
         for line in crate::sweep::status::lines(&spec, &dir) {
@@ -30,6 +28,8 @@ pub fn run(args: SweepArgs) -> Result<(), String> {
         }
         return Ok(());
     }
+    let spec = read_spec(&args.sweep)?;
+    let dir = sweep_dir(&args, &spec);
     if args.dry_run {
         use std::io::Write as _;
         let mut out = std::io::stdout().lock();
@@ -151,12 +151,25 @@ fn submit_to_slurm(
     Ok(())
 }
 
-/// The sweep file, parsed and checked; errors name the file and the field.
+/// `--out`, or `results/NAME`.
+fn sweep_dir(args: &SweepArgs, spec: &SweepSpec) -> PathBuf {
+    args.out
+        .clone()
+        .unwrap_or_else(|| PathBuf::from("results").join(&spec.name))
+}
+
+/// The sweep file, parsed and checked, its worlds too; errors name the file and the field.
 pub fn read_spec(path: &Path) -> Result<SweepSpec, String> {
+    parse_spec(path, |world| world_arg::resolve(world).map(drop))
+}
+
+fn parse_spec(
+    path: &Path,
+    resolve_world: impl Fn(&str) -> Result<(), String>,
+) -> Result<SweepSpec, String> {
     let text =
         std::fs::read_to_string(path).map_err(|e| format!("SWEEP {}: {e}", path.display()))?;
-    SweepSpec::from_json(&text, |world| world_arg::resolve(world).map(drop))
-        .map_err(|e| format!("SWEEP {}: {e}", path.display()))
+    SweepSpec::from_json(&text, resolve_world).map_err(|e| format!("SWEEP {}: {e}", path.display()))
 }
 
 /// Keeps the protocol fixed: the first call copies the sweep file into the sweep directory, and
