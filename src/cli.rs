@@ -141,9 +141,17 @@ pub struct ServeArgs {
     /// built from).
     #[arg(long)]
     pub site: Option<PathBuf>,
-    /// Training runs at once; further runs wait as queued.
+    /// Training runs at once; further runs wait as queued (on this machine; on Slurm the
+    /// cluster queues them).
     #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u64).range(1..=64))]
     pub max_runs: u64,
+    /// Where training runs go: threads of this server, or Slurm jobs (`POST /api/runs` submits
+    /// one; the run directories must be on a filesystem the nodes share).
+    #[arg(long, value_enum, default_value = "local")]
+    pub executor: Executor,
+    /// Slurm's options, for `--executor slurm`.
+    #[command(flatten)]
+    pub slurm: SlurmArgs,
     /// Connect a robot at start-up: the Kobuki's serial port (with --robot-ranges,
     /// --robot-depth and --robot-weights).
     #[arg(long, value_name = "PORT", requires_all = ["robot_ranges", "robot_depth", "robot_weights"])]
@@ -193,15 +201,23 @@ pub struct SweepArgs {
     /// Where the tasks run: on this machine, or as Slurm jobs (a job array that trains, one
     /// task per run, and a dependent array that evaluates).
     #[arg(long, value_enum, default_value = "local")]
-    pub executor: SweepExecutor,
+    pub executor: Executor,
+    /// Slurm's options, for `--executor slurm`.
+    #[command(flatten)]
+    pub slurm: SlurmArgs,
+}
+
+/// The sbatch options of `--executor slurm` (`mdrl sweep` and `mdrl serve`).
+#[derive(Debug, Clone, Default, clap::Args)]
+pub struct SlurmArgs {
     /// Slurm: the partition (sbatch --partition).
     #[arg(long, value_name = "P")]
     pub partition: Option<String>,
     /// Slurm: the account charged (sbatch --account).
     #[arg(long, value_name = "A")]
     pub account: Option<String>,
-    /// Slurm: each task's time limit, in any form sbatch takes (e.g. 2:00:00). A task gets
-    /// SIGTERM 120 s before it, checkpoints, and is requeued.
+    /// Slurm: each job's time limit, in any form sbatch takes (e.g. 2:00:00). A sweep's
+    /// task gets SIGTERM 120 s before it, checkpoints, and is requeued.
     #[arg(long, value_name = "T")]
     pub time: Option<String>,
     /// Slurm: CPUs per task (sbatch --cpus-per-task; the task's compute threads).
@@ -216,12 +232,40 @@ pub struct SweepArgs {
     pub sbatch_args: Vec<String>,
 }
 
-/// Where a sweep's tasks run.
+impl SlurmArgs {
+    /// As the Slurm client takes them.
+    pub fn options(&self) -> mdrl_slurm::SlurmOptions {
+        mdrl_slurm::SlurmOptions {
+            partition: self.partition.clone(),
+            account: self.account.clone(),
+            time: self.time.clone(),
+            cpus: self.cpus,
+            gres: self.gres.clone(),
+            extra: self.sbatch_args.clone(),
+        }
+    }
+
+    /// The first flag given, for an executor that takes none.
+    pub fn first_given(&self) -> Option<&'static str> {
+        [
+            (self.partition.is_some(), "--partition"),
+            (self.account.is_some(), "--account"),
+            (self.time.is_some(), "--time"),
+            (self.cpus.is_some(), "--cpus"),
+            (self.gres.is_some(), "--gres"),
+            (!self.sbatch_args.is_empty(), "--sbatch-arg"),
+        ]
+        .into_iter()
+        .find_map(|(given, flag)| given.then_some(flag))
+    }
+}
+
+/// Where a sweep's tasks, or the server's training runs, run.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
-pub enum SweepExecutor {
-    /// On this machine, `--jobs` at a time.
+pub enum Executor {
+    /// On this machine (a sweep's `--jobs` at a time, the server's `--max-runs`).
     Local,
-    /// As Slurm jobs, `--jobs` array tasks at a time.
+    /// As Slurm jobs (a sweep's `--jobs` array tasks at a time).
     Slurm,
 }
 
@@ -295,7 +339,8 @@ pub struct TrainArgs {
     /// Folder in which the run's directory is made.
     #[arg(long, default_value = "runs")]
     pub out: PathBuf,
-    /// Continue the run in this directory from its last checkpoint.
+    /// Continue the run in this directory from its last checkpoint (a directory with only its
+    /// config.json, as the server makes for a Slurm job, starts at step 0).
     #[arg(long, conflicts_with_all = ["preset", "config", "world", "seed", "checkpoint_every", "backend"])]
     pub resume: Option<PathBuf>,
     /// No progress line.

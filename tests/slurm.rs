@@ -11,6 +11,9 @@
 //! - A failed task shows its log's tail in `mdrl sweep --status`.
 //! - A partition that does not exist, and sbatch missing from PATH, get one line, and no sweep
 //!   directory is made.
+//! - `mdrl serve --executor slurm`: a run started through the API is a Slurm job; its SSE
+//!   stream shows progress; stop checkpoints it, resume submits it again, a restarted server
+//!   follows the job on, and it finishes with every window once. A run Slurm refuses gets a 422 naming sbatch's reason, and no run.
 
 mod common;
 
@@ -18,7 +21,10 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::{Duration, Instant};
 
-use common::{TempDir, mdrl, ok};
+use std::io::{BufRead, BufReader};
+use std::process::{Child, Stdio};
+
+use common::{TempDir, agent, get_json, listening_url, mdrl, ok, post_json};
 use serde_json::Value;
 
 /// How long a short sweep may take on a loaded 2-core machine.
@@ -417,4 +423,171 @@ fn a_partition_that_does_not_exist_or_no_sbatch_gets_one_line_and_writes_nothing
     assert_eq!(stderr.trim().lines().count(), 1, "{stderr}");
     assert!(stderr.contains("sbatch is not on PATH"), "{stderr}");
     assert!(!out.exists(), "nothing written without sbatch");
+}
+
+/// `mdrl serve --executor slurm` on a free port, killed when dropped.
+struct Server {
+    child: Child,
+    url: String,
+}
+
+impl Server {
+    fn start(data: &Path, extra: &[&str]) -> Self {
+        let mut child = Command::new(env!("CARGO_BIN_EXE_mdrl"))
+            .args([
+                "serve",
+                "--addr",
+                "127.0.0.1:0",
+                "--executor",
+                "slurm",
+                "--data",
+            ])
+            .arg(data)
+            .args(extra)
+            .stdout(Stdio::piped())
+            .stderr(Stdio::null())
+            .spawn()
+            .expect("mdrl serve starts");
+        let mut line = String::new();
+        BufReader::new(child.stdout.take().unwrap())
+            .read_line(&mut line)
+            .unwrap();
+        let url = listening_url(&line);
+        Self { child, url }
+    }
+}
+
+impl Drop for Server {
+    fn drop(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
+
+/// Reads the run's SSE stream until `until` holds for an event; the events.
+fn follow(url: &str, id: &str, until: impl Fn(&str, &Value) -> bool) -> Vec<(String, Value)> {
+    let response = agent()
+        .get(&format!("{url}/api/runs/{id}/events"))
+        .call()
+        .unwrap();
+    assert_eq!(response.status().as_u16(), 200);
+    let reader = BufReader::new(response.into_body().into_reader());
+    let mut events = Vec::new();
+    let mut name = String::from("message");
+    for line in reader.lines() {
+        let line = line.unwrap();
+        if let Some(v) = line.strip_prefix("event:") {
+            name = v.trim().to_string();
+        } else if let Some(v) = line.strip_prefix("data:") {
+            let value: Value = serde_json::from_str(v.trim()).unwrap();
+            let stop = until(&name, &value);
+            events.push((name.clone(), value));
+            if stop {
+                return events;
+            }
+        }
+    }
+    panic!("the stream ended before the awaited event: {events:?}")
+}
+
+const SERVER_RUN: &str = r#"{"preset": "dqn-n8", "world": "simple", "steps": 3000, "seed": 3,
+    "learning_starts": 50, "metrics_window": 50, "checkpoint_every": 100,
+    "memory": {"stack_frames": 1, "replay_capacity": 500}, "dqn": {"batch_size": 4}}"#;
+
+#[test]
+#[ignore = "needs a running Slurm: bash scripts/slurm_test.sh"]
+fn the_server_runs_a_run_as_a_slurm_job_follows_it_live_and_stops_and_resumes_it() {
+    let tmp = TempDir::new("slurm-serve");
+    let data = tmp.0.join("data");
+    let server = Server::start(&data, &[]);
+    let (code, run) = post_json(&format!("{}/api/runs", server.url), SERVER_RUN);
+    assert_eq!(code, 201, "{run}");
+    let id = run["id"].as_str().unwrap().to_string();
+    let dir = data.join("runs").join(&id);
+    let job: Value =
+        serde_json::from_slice(&std::fs::read(dir.join("slurm-job.json")).unwrap()).unwrap();
+    let job = job["job"].as_str().unwrap().to_string();
+    // It is Slurm's job, not a thread of the server.
+    wait_for("the job to be queued or running", SWEEP_DEADLINE, || {
+        queue_state(&job).is_some() || dir.join("metrics.jsonl").exists()
+    });
+
+    // The SSE stream follows it: running, then progress with metrics.
+    let events = follow(&server.url, &id, |name, v| {
+        name == "progress" && v["step"].as_u64().is_some_and(|s| s >= 300)
+    });
+    assert!(
+        events
+            .iter()
+            .any(|(n, v)| n == "status" && v["status"] == "running"),
+        "{events:?}"
+    );
+    let progress = &events.last().unwrap().1;
+    assert_eq!(progress["steps"], 3000);
+    assert!(
+        progress["metrics"]["charts/coverage"].is_number(),
+        "{progress}"
+    );
+
+    // Stop: scancel --signal=TERM; the run checkpoints and ends stopped.
+    let (code, _) = post_json(&format!("{}/api/runs/{id}/stop", server.url), "");
+    assert_eq!(code, 202, "accepted: the job checkpoints first");
+    wait_for("the run to stop", SWEEP_DEADLINE, || {
+        get_json(&format!("{}/api/runs/{id}", server.url)).1["status"] == "stopped"
+    });
+    let (_, stopped) = get_json(&format!("{}/api/runs/{id}", server.url));
+    let at = stopped["step"].as_u64().unwrap();
+    assert!(at > 0 && at < 3000, "{stopped}");
+    assert!(queue_state(&job).is_none(), "the job is gone");
+
+    // Resume: a new job, from the checkpoint.
+    let (code, resumed) = post_json(&format!("{}/api/runs/{id}/resume", server.url), "");
+    assert_eq!(code, 200, "{resumed}");
+    follow(&server.url, &id, |name, v| {
+        name == "progress" && v["step"].as_u64().is_some_and(|s| s > at + 100)
+    });
+    // The server dies; the job goes on, and the next server follows it to the end.
+    drop(server);
+    let server = Server::start(&data, &[]);
+    let (_, found) = get_json(&format!("{}/api/runs/{id}", server.url));
+    assert!(
+        found["status"] == "running" || found["status"] == "finished",
+        "a restarted server follows the job: {found}"
+    );
+    let events = follow(&server.url, &id, |name, v| {
+        name == "status" && v["status"] != "queued" && v["status"] != "running"
+    });
+    let end = &events.last().unwrap().1;
+    assert_eq!(end["status"], "finished", "{events:?}");
+    assert_eq!(end["step"], 3000);
+    let second: Value =
+        serde_json::from_slice(&std::fs::read(dir.join("slurm-job.json")).unwrap()).unwrap();
+    assert_ne!(
+        second["job"].as_str().unwrap(),
+        job,
+        "resume submits a new job"
+    );
+    assert_eq!(
+        metric_steps(&dir),
+        (1..=60).map(|i| i * 50).collect::<Vec<_>>(),
+        "every window once across the stop"
+    );
+}
+
+#[test]
+#[ignore = "needs a running Slurm: bash scripts/slurm_test.sh"]
+fn a_run_slurm_refuses_gets_a_422_naming_sbatch_s_reason_and_is_not_kept() {
+    let tmp = TempDir::new("slurm-serve-refused");
+    let data = tmp.0.join("data");
+    let server = Server::start(&data, &["--partition", "no-such-partition"]);
+    let (code, body) = post_json(&format!("{}/api/runs", server.url), SERVER_RUN);
+    assert_eq!(code, 422, "{body}");
+    assert_eq!(body["field"], "executor");
+    assert!(
+        body["error"].as_str().unwrap().contains("partition"),
+        "{body}"
+    );
+    let (_, runs) = get_json(&format!("{}/api/runs", server.url));
+    assert_eq!(runs, Value::Array(Vec::new()), "no run is kept");
+    assert_eq!(std::fs::read_dir(data.join("runs")).unwrap().count(), 0);
 }

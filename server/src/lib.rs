@@ -32,7 +32,7 @@ pub use error::ApiError;
 pub use robot_bridge::{RobotBridge, RobotState};
 pub use run_status::RunStatus;
 pub use run_store::RunStore;
-pub use runner::{RunSummary, Runner};
+pub use runner::{RunSummary, Runner, SlurmExecutor};
 pub use state::{AppState, SiteDirs};
 
 /// How progress events are spaced at most: four a second is smooth for a chart and light for
@@ -55,6 +55,8 @@ pub struct ServeOptions {
     /// The token every route that changes something needs from off the loopback interface
     /// (`--token`); with none they are refused from anywhere but this machine.
     pub token: Option<String>,
+    /// Runs go to Slurm as jobs instead of threads here (`--executor slurm`).
+    pub slurm: Option<SlurmExecutor>,
 }
 
 /// A robot to connect at start-up, as `POST /api/robot/connect` would.
@@ -72,7 +74,12 @@ pub struct RobotStartup {
 /// interrupted) and a shutdown signal that turns true when [`ShutdownTrigger::fire`] is called.
 pub fn state(options: &ServeOptions) -> std::io::Result<(AppState, ShutdownTrigger)> {
     let store = RunStore::open(&options.data_dir)?;
-    let runner = Runner::new(store, options.max_concurrent_runs, PROGRESS_INTERVAL)?;
+    let runner = Runner::with_executor(
+        store,
+        options.max_concurrent_runs,
+        PROGRESS_INTERVAL,
+        options.slurm.clone(),
+    )?;
     let (sender, receiver) = tokio::sync::watch::channel(false);
     let robot = RobotBridge::new(options.data_dir.clone());
     let state = AppState {

@@ -132,9 +132,18 @@ impl RunStore {
     /// Reads every run and marks those that were queued or running as interrupted (the
     /// server that ran them is gone). Returns the runs as they now stand.
     pub fn recover(&self) -> io::Result<Vec<StoredRun>> {
+        self.recover_except(|_| false)
+    }
+
+    /// As [`RunStore::recover`], leaving queued or running those runs that `still_going`
+    /// says go on without this server (a Slurm job that Slurm still holds).
+    pub fn recover_except(
+        &self,
+        still_going: impl Fn(&StoredRun) -> bool,
+    ) -> io::Result<Vec<StoredRun>> {
         let mut runs = self.scan()?;
         for run in &mut runs {
-            if run.status.status.is_active() {
+            if run.status.status.is_active() && !still_going(run) {
                 run.status.status = RunStatus::Interrupted;
                 run.status.updated_unix_s = unix_now();
                 self.write_status(&run.id, &run.status)?;

@@ -19,6 +19,9 @@ use crate::events::{Progress, RunEvent};
 use crate::run_status::{RunStatus, StatusFile, unix_now};
 use crate::run_store::{RunStore, StoredRun};
 
+mod slurm;
+pub use slurm::SlurmExecutor;
+
 /// Events a slow follower may fall behind by before it is told it lagged.
 const EVENT_BUFFER: usize = 64;
 
@@ -81,6 +84,8 @@ struct Inner {
     control: Mutex<Control>,
     max_concurrent: usize,
     progress_interval: Duration,
+    /// Where runs train: `None` on threads here, or as Slurm jobs.
+    slurm: Option<SlurmExecutor>,
 }
 
 /// The most runs that wait in the queue; one more is refused (429). A queued run holds no
@@ -118,8 +123,27 @@ impl Runner {
         max_concurrent: usize,
         progress_interval: Duration,
     ) -> std::io::Result<Self> {
+        Self::with_executor(store, max_concurrent, progress_interval, None)
+    }
+
+    /// As [`Runner::new`], with runs submitted to Slurm when `slurm` is given: then a run whose
+    /// job Slurm still holds stays queued or running and is followed again, and `max_concurrent`
+    /// is Slurm's business.
+    pub fn with_executor(
+        store: RunStore,
+        max_concurrent: usize,
+        progress_interval: Duration,
+        slurm: Option<SlurmExecutor>,
+    ) -> std::io::Result<Self> {
         let mut runs = BTreeMap::new();
-        for stored in store.recover()? {
+        let mut followed = Vec::new();
+        let on_slurm = slurm.is_some();
+        let recovered =
+            store.recover_except(|run| on_slurm && slurm::has_live_job(&store.dir(&run.id)))?;
+        for stored in recovered {
+            if stored.status.status.is_active() {
+                followed.push(stored.id.clone());
+            }
             let metrics = mdrl_learn::run_dir::RunDir::existing(&store.dir(&stored.id))
                 .and_then(|dir| dir.read_metrics())
                 .unwrap_or_default();
@@ -128,7 +152,7 @@ impl Runner {
             entry.summary.step = checkpoint_step(&store, &entry.summary.id, entry.summary.step);
             runs.insert(entry.summary.id.clone(), entry);
         }
-        Ok(Self {
+        let runner = Self {
             inner: Arc::new(Inner {
                 store,
                 runs: RwLock::new(runs),
@@ -137,8 +161,15 @@ impl Runner {
                 control: Mutex::new(Control::default()),
                 max_concurrent: max_concurrent.max(1),
                 progress_interval,
+                slurm,
             }),
-        })
+        };
+        for id in followed {
+            if let Some(job) = slurm::read_job(&runner.inner.store.dir(&id)) {
+                Inner::follow(&runner.inner, &id, job.job);
+            }
+        }
+        Ok(runner)
     }
 
     /// The store the runs live in.
@@ -198,6 +229,15 @@ impl Runner {
                 .store
                 .create(&id, &config)
                 .map_err(|e| ApiError::internal(format!("creating run {id}: {e}")))?;
+            if let Some(executor) = &self.inner.slurm {
+                // Refused, the run never was: its directory goes.
+                if let Err(refused) = slurm::submit(executor, &id, &self.inner.store.dir(&id)) {
+                    if let Ok(aside) = self.inner.store.set_aside(&id) {
+                        let _ = std::fs::remove_dir_all(aside);
+                    }
+                    return Err(refused);
+                }
+            }
             let entry = entry_from(
                 StoredRun {
                     id: id.clone(),
@@ -214,8 +254,12 @@ impl Runner {
             id
         };
         tracing::info!("run {id} created");
-        self.control().queue.push_back(id.clone());
-        Inner::pump(&self.inner);
+        if self.inner.slurm.is_some() {
+            Inner::follow_submitted(&self.inner, &id);
+        } else {
+            self.control().queue.push_back(id.clone());
+            Inner::pump(&self.inner);
+        }
         self.get(&id)
     }
 
@@ -257,6 +301,14 @@ impl Runner {
             }
             if control.active.contains_key(id) || control.queue.iter().any(|q| q == id) {
                 return Err(ApiError::conflict(format!("run {id} is already queued")));
+            }
+            if let Some(executor) = &self.inner.slurm {
+                // Under the control lock, so two resumes cannot both submit.
+                slurm::submit(executor, id, &self.inner.store.dir(id))?;
+                drop(control);
+                self.inner.set_status(id, RunStatus::Queued, None);
+                Inner::follow_submitted(&self.inner, id);
+                return self.get(id);
             }
             queue_has_room(&control)?;
             control.queue.push_back(id.to_string());
@@ -371,6 +423,65 @@ enum Ended {
 }
 
 impl Inner {
+    /// Follows run `id`'s job just submitted (its id in `slurm-job.json`).
+    fn follow_submitted(inner: &Arc<Inner>, id: &str) {
+        match slurm::read_job(&inner.store.dir(id)) {
+            Some(record) => Inner::follow(inner, id, record.job),
+            None => inner.set_status(
+                id,
+                RunStatus::Failed,
+                Some("its Slurm job id was not recorded".into()),
+            ),
+        }
+    }
+
+    /// Starts a watcher thread over run `id`'s Slurm job `job`; it holds the run's slot in
+    /// `active` as a training thread does, so stop, delete and shutdown treat both alike.
+    fn follow(inner: &Arc<Inner>, id: &str, job: String) {
+        let stop = Arc::new(AtomicU8::new(KEEP_GOING));
+        let mut control = inner.control.lock().expect("control lock");
+        let thread = {
+            let (inner, id, stop) = (inner.clone(), id.to_string(), stop.clone());
+            std::thread::Builder::new()
+                .name(format!("slurm {id}"))
+                .spawn(move || slurm::watch(inner, id, job, stop))
+        };
+        match thread {
+            Ok(thread) => {
+                control.active.insert(
+                    id.to_string(),
+                    Active {
+                        stop,
+                        thread: Some(thread),
+                    },
+                );
+            }
+            Err(e) => {
+                drop(control);
+                tracing::error!("cannot start a watcher for run {id}: {e}");
+                inner.set_status(id, RunStatus::Failed, Some(format!("no thread: {e}")));
+            }
+        }
+    }
+
+    /// The run's step as the API shows it.
+    fn get_step(&self, id: &str) -> u64 {
+        let runs = self.runs.read().expect("runs lock");
+        runs.get(id).map_or(0, |e| e.summary.step)
+    }
+
+    /// The run's status as the API shows it.
+    fn get_status(&self, id: &str) -> Option<RunStatus> {
+        let runs = self.runs.read().expect("runs lock");
+        runs.get(id).map(|e| e.summary.status)
+    }
+
+    /// The run's step budget.
+    fn get_steps(&self, id: &str) -> u64 {
+        let runs = self.runs.read().expect("runs lock");
+        runs.get(id).map_or(0, |e| e.summary.steps)
+    }
+
     /// Starts queued runs while there are free slots.
     fn pump(inner: &Arc<Inner>) {
         let mut control = inner.control.lock().expect("control lock");

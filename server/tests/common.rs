@@ -59,6 +59,7 @@ impl TestApp {
             max_concurrent_runs: max_runs,
             robot: None,
             token: token.map(String::from),
+            slurm: None,
         };
         let (state, trigger) = mdrl_server::state(&options).unwrap();
         let router = mdrl_server::app(state.clone());
@@ -79,6 +80,7 @@ impl TestApp {
             max_concurrent_runs: 1,
             robot: None,
             token: None,
+            slurm: None,
         };
         let (_, trigger) = mdrl_server::state(&options).unwrap();
         Self {

@@ -5,9 +5,13 @@ use std::path::PathBuf;
 use mdrl_robot::control::RobotPorts;
 use mdrl_server::{RobotStartup, ServeOptions};
 
-use crate::cli::ServeArgs;
+use crate::cli::{Executor, ServeArgs};
+
+/// How often the server asks Slurm about a run's job and reads its new metrics.
+const SLURM_POLL: std::time::Duration = std::time::Duration::from_secs(1);
 
 pub fn run(args: ServeArgs) -> Result<(), String> {
+    let slurm = slurm_executor(&args)?;
     let site_root = args
         .site
         .unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")));
@@ -43,6 +47,7 @@ pub fn run(args: ServeArgs) -> Result<(), String> {
         max_concurrent_runs: args.max_runs as usize,
         robot,
         token: args.token,
+        slurm,
     };
     let runtime = tokio::runtime::Builder::new_multi_thread()
         .enable_all()
@@ -57,4 +62,35 @@ pub fn run(args: ServeArgs) -> Result<(), String> {
                 format!("serving: {e}")
             }
         })
+}
+
+/// The Slurm executor `--executor slurm` asks for, checked before the server starts: its
+/// options, sbatch on PATH, and the binary the jobs run. Slurm's flags alone are refused.
+fn slurm_executor(args: &ServeArgs) -> Result<Option<mdrl_server::SlurmExecutor>, String> {
+    if args.executor == Executor::Local {
+        return match args.slurm.first_given() {
+            Some(flag) => Err(format!("{flag} is for --executor slurm")),
+            None => Ok(None),
+        };
+    }
+    let options = args.slurm.options();
+    options.check()?;
+    if mdrl_slurm::client::find_on_path("sbatch").is_none() {
+        return Err(
+            "--executor slurm: sbatch is not on PATH (run the server on a Slurm login node)"
+                .to_string(),
+        );
+    }
+    let data = std::path::absolute(&args.data).map_err(|e| format!("--data: {e}"))?;
+    if data.display().to_string().chars().any(char::is_whitespace) {
+        return Err(format!(
+            "--data {}: with --executor slurm the data dir may not contain spaces (sbatch splits its #SBATCH lines on them)",
+            data.display()
+        ));
+    }
+    Ok(Some(mdrl_server::SlurmExecutor {
+        options,
+        mdrl: std::env::current_exe().map_err(|e| format!("this binary's path: {e}"))?,
+        poll: SLURM_POLL,
+    }))
 }

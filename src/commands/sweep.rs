@@ -6,12 +6,13 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 
-use crate::cli::{SweepArgs, SweepExecutor};
+use crate::cli::{Executor, SweepArgs};
 use crate::sweep::layout::SPEC_FILE;
 use crate::sweep::local;
-use crate::sweep::slurm::{self, script::SlurmOptions};
+use crate::sweep::slurm;
 use crate::sweep::spec::SweepSpec;
 use crate::world_arg;
+use mdrl_slurm::SlurmOptions;
 
 pub fn run(args: SweepArgs) -> Result<(), String> {
     let options = slurm_options(&args)?;
@@ -48,7 +49,7 @@ pub fn run(args: SweepArgs) -> Result<(), String> {
         }
         return Ok(());
     }
-    if args.executor == SweepExecutor::Slurm {
+    if args.executor == Executor::Slurm {
         return submit_to_slurm(&args, &spec, &dir, &options);
     }
     pin_spec(&args.sweep, &spec, &dir)?;
@@ -94,29 +95,12 @@ pub fn run(args: SweepArgs) -> Result<(), String> {
 
 /// The Slurm flags; refused with the local executor, which has no use for them.
 fn slurm_options(args: &SweepArgs) -> Result<SlurmOptions, String> {
-    let options = SlurmOptions {
-        partition: args.partition.clone(),
-        account: args.account.clone(),
-        time: args.time.clone(),
-        cpus: args.cpus,
-        gres: args.gres.clone(),
-        extra: args.sbatch_args.clone(),
-    };
-    if args.executor == SweepExecutor::Local && options != SlurmOptions::default() {
-        let flag = [
-            (options.partition.is_some(), "--partition"),
-            (options.account.is_some(), "--account"),
-            (options.time.is_some(), "--time"),
-            (options.cpus.is_some(), "--cpus"),
-            (options.gres.is_some(), "--gres"),
-            (!options.extra.is_empty(), "--sbatch-arg"),
-        ]
-        .into_iter()
-        .find_map(|(given, flag)| given.then_some(flag))
-        .expect("one option differs from the default");
+    if args.executor == Executor::Local
+        && let Some(flag) = args.slurm.first_given()
+    {
         return Err(format!("{flag} is for --executor slurm"));
     }
-    Ok(options)
+    Ok(args.slurm.options())
 }
 
 /// Pins the sweep as the local executor does, writes its two sbatch scripts and submits them.

@@ -11,9 +11,9 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use crate::cli::{SweepStage, SweepTaskArgs};
 use crate::sweep::evaluate_task::INTERRUPTED;
 use crate::sweep::layout::SPEC_FILE;
-use crate::sweep::slurm::script::EXIT_INTERRUPTED;
 use crate::sweep::task::{self, Task};
 use crate::sweep::train_task::Trained;
+use mdrl_slurm::EXIT_INTERRUPTED;
 
 pub fn run(args: SweepTaskArgs) -> Result<(), String> {
     let spec = crate::commands::sweep::read_spec(&args.dir.join(SPEC_FILE))?;

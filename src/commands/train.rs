@@ -108,9 +108,12 @@ fn start(args: &TrainArgs) -> Result<Job<SimBody>, String> {
 }
 
 /// A run continued from its directory's checkpoint; metrics after the checkpoint are dropped
-/// so that every step is recorded exactly once.
+/// so that every step is recorded exactly once. A directory with a config and no checkpoint
+/// (a run the server created for a Slurm job, not started yet) starts from step 0.
 fn resume(path: &Path, steps: Option<u64>) -> Result<Job<SimBody>, String> {
-    RunDir::open(path).map_err(|e| format!("--resume: {e}"))?;
+    if !path.join(files::CONFIG).is_file() {
+        RunDir::open(path).map_err(|e| format!("--resume: {e}"))?;
+    }
     let mut job = Job::resume(path, sim_body).map_err(|e| format!("--resume: {e}"))?;
     if let Some(steps) = steps {
         job.set_step_budget(steps).map_err(|e| match e {

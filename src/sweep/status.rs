@@ -7,9 +7,9 @@ use std::path::Path;
 use super::slurm::SLURM_DIR;
 use super::slurm::jobs::JobsFile;
 use super::slurm::script::Stage;
-use super::slurm::tools::{self, TaskState};
 use super::spec::SweepSpec;
 use super::task::{self, Task};
+use mdrl_slurm::client::{self as tools, TaskState};
 
 /// Lines of a failed task's log shown.
 const LOG_TAIL_LINES: usize = 8;

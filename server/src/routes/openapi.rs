@@ -87,6 +87,7 @@ pub fn openapi() -> Value {
                         "413": error_response("The body is over 64 KiB"),
                         "403": forbidden.clone(),
                         "415": error_response("The body is not application/json"),
+                        "422": error_response("With `mdrl serve --executor slurm`: Slurm did not take the job; `error` gives sbatch's reason, `field` is `executor`, and no run is kept"),
                         "429": error_response(&format!("{} runs wait in the queue already, the most it takes", crate::runner::MAX_QUEUED_RUNS)),
                         "503": error_response("The server is shutting down")
                     }
@@ -147,7 +148,7 @@ pub fn openapi() -> Value {
                 "summary": "Queue a stopped, failed or interrupted run to continue from its last checkpoint",
                 "parameters": [id_parameter()],
                 "security": [{}, { "token": [] }],
-                "responses": { "200": json_response("Queued", run_ref()), "400": bad_id.clone(), "403": forbidden.clone(), "404": not_found.clone(), "409": conflict, "429": error_response("The queue is full"), "503": error_response("The server is shutting down") }
+                "responses": { "200": json_response("Queued", run_ref()), "400": bad_id.clone(), "403": forbidden.clone(), "404": not_found.clone(), "409": conflict, "422": error_response("With `--executor slurm`: Slurm did not take the job (sbatch's reason in `error`); the run keeps its status"), "429": error_response("The queue is full"), "503": error_response("The server is shutting down") }
             }},
             "/api/runs/{id}/weights": { "get": {
                 "summary": "The run's latest inference weights (weights.mdrl), the format the browser and the robot load",

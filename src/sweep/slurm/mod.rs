@@ -13,12 +13,13 @@
 
 pub mod jobs;
 pub mod script;
-pub mod tools;
 
 use std::path::{Path, PathBuf};
 
 use self::jobs::{JobsFile, Submission};
-use self::script::{ScriptInput, SlurmOptions, Stage};
+use mdrl_slurm::{SlurmOptions, client as tools};
+
+use self::script::{ScriptInput, Stage};
 use super::spec::SweepSpec;
 use super::task::Task;
 

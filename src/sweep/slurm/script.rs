@@ -13,65 +13,10 @@
 
 use std::path::{Path, PathBuf};
 
-/// The exit status of a task stopped by a signal after saving its checkpoint (EX_TEMPFAIL).
-pub const EXIT_INTERRUPTED: u8 = 75;
+use mdrl_slurm::{EXIT_INTERRUPTED, SlurmOptions, quoted};
 
 /// How far ahead of its time limit a task is warned.
 pub const WARNING_S: u32 = 120;
-
-/// The sbatch options both stages share, from the command line.
-#[derive(Debug, Clone, Default, PartialEq)]
-pub struct SlurmOptions {
-    /// `--partition`.
-    pub partition: Option<String>,
-    /// `--account`.
-    pub account: Option<String>,
-    /// `--time`.
-    pub time: Option<String>,
-    /// `--cpus-per-task` (1 where not given: one task is one training run's compute).
-    pub cpus: Option<u32>,
-    /// `--gres`.
-    pub gres: Option<String>,
-    /// Further options, each written as an `#SBATCH` line.
-    pub extra: Vec<String>,
-}
-
-impl SlurmOptions {
-    /// Refuses a value that cannot go into a script line, naming its flag.
-    pub fn check(&self) -> Result<(), String> {
-        let named = [
-            ("--partition", &self.partition),
-            ("--account", &self.account),
-            ("--time", &self.time),
-            ("--gres", &self.gres),
-        ];
-        for (flag, value) in named {
-            if let Some(value) = value {
-                check_word(flag, value)?;
-            }
-        }
-        for value in &self.extra {
-            check_word("--sbatch-arg", value)?;
-            if !value.starts_with('-') {
-                return Err(format!(
-                    "--sbatch-arg {value:?}: expected an sbatch option (e.g. --qos=long)"
-                ));
-            }
-        }
-        Ok(())
-    }
-}
-
-/// A value for one `#SBATCH` line: no whitespace (sbatch reads the line's first word) and
-/// nothing empty.
-fn check_word(flag: &str, value: &str) -> Result<(), String> {
-    if value.is_empty() || value.chars().any(|c| c.is_whitespace() || c.is_control()) {
-        return Err(format!(
-            "{flag} {value:?}: expected one word, without spaces or line breaks"
-        ));
-    }
-    Ok(())
-}
 
 /// A stage's script.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -121,11 +66,6 @@ pub struct ScriptInput<'a> {
     pub options: &'a SlurmOptions,
 }
 
-/// A path as one bash word, in single quotes.
-fn quoted(path: &Path) -> String {
-    format!("'{}'", path.display().to_string().replace('\'', r"'\''"))
-}
-
 /// The stage's sbatch script.
 pub fn render(stage: Stage, input: &ScriptInput) -> String {
     let dir = input.dir.display();
@@ -141,25 +81,14 @@ pub fn render(stage: Stage, input: &ScriptInput) -> String {
         format!("--chdir={}", input.workdir.display()),
         "--requeue".to_string(),
         format!("--signal=B:TERM@{WARNING_S}"),
-        format!("--cpus-per-task={}", input.options.cpus.unwrap_or(1)),
+        format!("--cpus-per-task={}", input.options.cpus_per_task()),
     ];
     if stage == Stage::Evaluate {
         // Without every run trained there is nothing to evaluate: the job goes rather than
         // waiting for ever.
         sbatch.push("--kill-on-invalid-dep=yes".to_string());
     }
-    let o = input.options;
-    for (flag, value) in [
-        ("partition", &o.partition),
-        ("account", &o.account),
-        ("time", &o.time),
-        ("gres", &o.gres),
-    ] {
-        if let Some(value) = value {
-            sbatch.push(format!("--{flag}={value}"));
-        }
-    }
-    sbatch.extend(o.extra.iter().cloned());
+    sbatch.extend(input.options.sbatch_lines());
 
     let resubmit = match stage {
         Stage::Train => format!("sbatch --parsable {dir}/slurm/{}", stage.script_file()),
@@ -286,25 +215,5 @@ mod tests {
         );
         assert!(text.lines().any(|l| l == "#SBATCH --cpus-per-task=1"));
         assert!(text.contains("--stage evaluate"));
-    }
-
-    #[test]
-    fn a_value_that_would_break_its_line_is_refused_naming_the_flag() {
-        let spaced = SlurmOptions {
-            partition: Some("a b".into()),
-            ..SlurmOptions::default()
-        };
-        assert!(spaced.check().unwrap_err().starts_with("--partition"));
-        let broken = SlurmOptions {
-            extra: vec!["--qos=x\nrm -rf /".into()],
-            ..SlurmOptions::default()
-        };
-        assert!(broken.check().unwrap_err().starts_with("--sbatch-arg"));
-        let bare = SlurmOptions {
-            extra: vec!["qos=long".into()],
-            ..SlurmOptions::default()
-        };
-        assert!(bare.check().unwrap_err().starts_with("--sbatch-arg"));
-        assert!(SlurmOptions::default().check().is_ok());
     }
 }

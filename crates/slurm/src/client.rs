@@ -82,6 +82,100 @@ pub fn scancel(job: &str) {
     let _ = Command::new("scancel").arg(job).output();
 }
 
+/// Sends SIGTERM to every process of a running `job`, its batch shell included (`scancel
+/// --signal=TERM --full`): the shell passes it on, and the run checkpoints and exits. A job
+/// still pending has no process to signal, and is cancelled outright.
+pub fn terminate(job: &str) -> Result<(), String> {
+    let pending = job_state(job).is_some_and(|s| s.state == "PENDING");
+    let mut command = Command::new("scancel");
+    if !pending {
+        command.args(["--signal=TERM", "--full"]);
+    }
+    let output = command
+        .arg(job)
+        .output()
+        .map_err(|e| format!("scancel cannot be run: {e}"))?;
+    if output.status.success() {
+        Ok(())
+    } else {
+        Err(format!("scancel refused: {}", reason(&output.stderr)))
+    }
+}
+
+/// The state of one job that is not an array: squeue's while Slurm holds it, then sacct's or
+/// scontrol's once it ended; `None` where no tool knows it (it ended long ago, or Slurm is
+/// gone).
+pub fn job_state(job: &str) -> Option<TaskState> {
+    let queued = Command::new("squeue")
+        .args(["-h", "-j", job, "-o", "%T|%r"])
+        .output()
+        .ok()
+        .filter(|o| o.status.success())
+        .and_then(|o| {
+            let text = String::from_utf8_lossy(&o.stdout).into_owned();
+            let (state, reason) = text.lines().next()?.split_once('|')?;
+            Some(TaskState {
+                state: state.trim().to_string(),
+                detail: reason.trim().to_string(),
+            })
+        });
+    if queued.is_some() {
+        return queued;
+    }
+    let accounted = Command::new("sacct")
+        .args(["-n", "-P", "-X", "-j", job, "-o", "State,ExitCode"])
+        .output()
+        .ok()
+        .filter(|o| o.status.success())
+        .and_then(|o| {
+            let text = String::from_utf8_lossy(&o.stdout).into_owned();
+            let (state, exit) = text.lines().next()?.split_once('|')?;
+            Some(TaskState {
+                state: state.split_whitespace().next()?.to_string(),
+                detail: format!("exit code {}", exit.trim()),
+            })
+        });
+    if accounted.is_some() {
+        return accounted;
+    }
+    let output = Command::new("scontrol")
+        .args(["show", "job", "-o", job])
+        .output()
+        .ok()
+        .filter(|o| o.status.success())?;
+    let text = String::from_utf8_lossy(&output.stdout).into_owned();
+    let fields: BTreeMap<&str, &str> = text
+        .split_whitespace()
+        .filter_map(|field| field.split_once('='))
+        .collect();
+    Some(TaskState {
+        state: fields.get("JobState")?.to_string(),
+        detail: fields
+            .get("ExitCode")
+            .map_or(String::new(), |e| format!("exit code {e}")),
+    })
+}
+
+/// Whether Slurm's state is one of a job that has not ended (it waits, runs or is being
+/// requeued or wound down).
+pub fn is_live(state: &str) -> bool {
+    matches!(
+        state,
+        "PENDING"
+            | "RUNNING"
+            | "CONFIGURING"
+            | "COMPLETING"
+            | "REQUEUED"
+            | "REQUEUE_FED"
+            | "REQUEUE_HOLD"
+            | "RESIZING"
+            | "SUSPENDED"
+            | "STOPPED"
+            | "SIGNALING"
+            | "STAGE_OUT"
+    )
+}
+
 /// The state of one array task of a job, as Slurm names it (PENDING, RUNNING, COMPLETED,
 /// FAILED, ...), with its reason where Slurm gives one.
 #[derive(Debug, Clone, PartialEq, Eq)]
