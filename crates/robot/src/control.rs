@@ -117,10 +117,42 @@ pub fn open_depth(
         let reader = DetectFraming::new(stream, (width, height)).map_err(|e| bad(&e))?;
         return Ok(Box::new(LatestFrame::spawn(reader, Duration::from_secs(2))));
     }
-    let file = File::open(arg).map_err(|e| bad(&e))?;
+    let file = open_waiting_for_writer(Path::new(arg), DEPTH_OPEN_TIMEOUT).map_err(|e| bad(&e))?;
     let reader =
         RawDepthReader::new(std::io::BufReader::new(file), width, height).map_err(|e| bad(&e))?;
     Ok(Box::new(reader))
+}
+
+/// How long `--depth PIPE` waits for the camera's tool to open the pipe for writing.
+pub const DEPTH_OPEN_TIMEOUT: Duration = Duration::from_secs(2);
+
+/// Opens `path` for reading. A named pipe's open blocks until a writer opens it, for ever if
+/// none does (a camera tool not started). So the open runs on a thread of its own, and a pipe
+/// with no writer within `timeout` is an error. That thread ends when a writer comes, or with
+/// the process.
+fn open_waiting_for_writer(path: &Path, timeout: Duration) -> std::io::Result<File> {
+    use std::os::unix::fs::FileTypeExt as _;
+    let is_pipe = std::fs::metadata(path)?.file_type().is_fifo();
+    if !is_pipe {
+        return File::open(path);
+    }
+    let (sender, receiver) = std::sync::mpsc::channel();
+    let owned = path.to_path_buf();
+    std::thread::Builder::new()
+        .name("depth pipe open".into())
+        .spawn(move || {
+            let _ = sender.send(File::open(owned));
+        })?;
+    match receiver.recv_timeout(timeout) {
+        Ok(opened) => opened,
+        Err(_) => Err(std::io::Error::new(
+            std::io::ErrorKind::TimedOut,
+            format!(
+                "a named pipe that no program opened for writing within {} s (start the depth camera's tool first)",
+                timeout.as_secs()
+            ),
+        )),
+    }
 }
 
 /// A depth frame size `WIDTHxHEIGHT`, each 1 to 8192 pixels.
@@ -471,5 +503,47 @@ impl ControlLoop {
             collisions,
             saved,
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A pipe of `name` in the temporary folder, made by `mkfifo`.
+    fn named_pipe(name: &str) -> std::path::PathBuf {
+        let path = std::env::temp_dir().join(format!("mdrl-{name}-{}", std::process::id()));
+        let _ = std::fs::remove_file(&path);
+        let made = std::process::Command::new("mkfifo").arg(&path).status().unwrap();
+        assert!(made.success());
+        path
+    }
+
+    #[test]
+    fn a_depth_pipe_with_no_writer_is_an_error_naming_it_not_a_hang() {
+        let pipe = named_pipe("depth-no-writer");
+        let arg = pipe.display().to_string();
+        let error = open_depth(&arg, (80, 60)).err().expect("no writer: refused");
+        assert!(error.starts_with(&arg), "{error}");
+        assert!(error.contains("no program opened for writing"), "{error}");
+        let _ = std::fs::remove_file(&pipe);
+    }
+
+    #[test]
+    fn a_depth_pipe_with_a_writer_gives_its_frames() {
+        let pipe = named_pipe("depth-writer");
+        let writer = {
+            let pipe = pipe.clone();
+            std::thread::spawn(move || {
+                let frame: Vec<u8> = (0..80 * 60).flat_map(|_| 1500u16.to_le_bytes()).collect();
+                std::fs::write(pipe, frame).unwrap();
+            })
+        };
+        let mut source = open_depth(&pipe.display().to_string(), (80, 60)).unwrap();
+        let frame = source.next_frame().unwrap();
+        assert_eq!(frame.len(), 80 * 60);
+        assert!((frame[0] - 1.5).abs() < 1e-6, "{}", frame[0]);
+        writer.join().unwrap();
+        let _ = std::fs::remove_file(&pipe);
     }
 }
