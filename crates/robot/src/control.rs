@@ -514,7 +514,10 @@ mod tests {
     fn named_pipe(name: &str) -> std::path::PathBuf {
         let path = std::env::temp_dir().join(format!("mdrl-{name}-{}", std::process::id()));
         let _ = std::fs::remove_file(&path);
-        let made = std::process::Command::new("mkfifo").arg(&path).status().unwrap();
+        let made = std::process::Command::new("mkfifo")
+            .arg(&path)
+            .status()
+            .unwrap();
         assert!(made.success());
         path
     }
@@ -523,7 +526,9 @@ mod tests {
     fn a_depth_pipe_with_no_writer_is_an_error_naming_it_not_a_hang() {
         let pipe = named_pipe("depth-no-writer");
         let arg = pipe.display().to_string();
-        let error = open_depth(&arg, (80, 60)).err().expect("no writer: refused");
+        let error = open_depth(&arg, (80, 60))
+            .err()
+            .expect("no writer: refused");
         assert!(error.starts_with(&arg), "{error}");
         assert!(error.contains("no program opened for writing"), "{error}");
         let _ = std::fs::remove_file(&pipe);

@@ -141,6 +141,14 @@ pub enum DepthError {
         /// The size given.
         given: (usize, usize),
     },
+    /// A raw stream's first frame does not look like an image of the size given: its rows look
+    /// `likely.0` pixels wide (crate::depth_plausibility).
+    SizeLooksWrong {
+        /// The size the image looks like, width and height.
+        likely: (usize, usize),
+        /// The size given.
+        given: (usize, usize),
+    },
     /// The frame size cannot work (zero, or too large to address).
     BadSize {
         /// Camera width.
@@ -159,6 +167,11 @@ impl fmt::Display for DepthError {
                 "depth stream ended inside a frame: {got} of {expected} bytes"
             ),
             DepthError::Io(e) => write!(f, "depth stream read failed: {e}"),
+            DepthError::SizeLooksWrong { likely, given } => write!(
+                f,
+                "the first frame does not look like a {}×{} image: its rows look {} pixels wide (a {}×{} camera?); check --depth-size (a raw stream carries no size, so this is judged from the image)",
+                given.0, given.1, likely.0, likely.0, likely.1
+            ),
             DepthError::SizeMismatch { stream, given } => write!(
                 f,
                 "the stream's frames are {}×{} pixels, not the {}×{} given (--depth-size)",
@@ -190,6 +203,8 @@ pub struct RawDepthReader<R> {
     min_m: f32,
     max_m: f32,
     buf: Vec<u8>,
+    /// Whether the first frame's plausibility was checked (crate::depth_plausibility).
+    checked: bool,
 }
 
 impl<R: Read> RawDepthReader<R> {
@@ -217,6 +232,7 @@ impl<R: Read> RawDepthReader<R> {
             min_m: camera.min_range_m,
             max_m: camera.max_range_m,
             buf: vec![0; bytes],
+            checked: false,
         })
     }
 
@@ -259,6 +275,20 @@ pub(crate) fn read_whole(reader: &mut impl Read, out: &mut [u8]) -> Result<(), D
 impl<R: Read> DepthSource for RawDepthReader<R> {
     fn next_frame(&mut self) -> Result<Vec<f32>, DepthError> {
         self.fill()?;
+        if !self.checked {
+            self.checked = true;
+            let pixels: Vec<u16> = self
+                .buf
+                .chunks_exact(2)
+                .map(|b| u16::from_le_bytes([b[0], b[1]]))
+                .collect();
+            if let Some(width) = crate::depth_plausibility::likely_width(&pixels, self.width) {
+                return Err(DepthError::SizeLooksWrong {
+                    likely: (width, pixels.len() / width),
+                    given: (self.width, self.height),
+                });
+            }
+        }
         Ok(pool_millimetres(
             &self.buf,
             self.width,

@@ -30,6 +30,7 @@ pub mod body;
 #[cfg(feature = "control")]
 pub mod control;
 pub mod depth_frame;
+pub mod depth_plausibility;
 pub mod depth_source;
 pub mod emulator;
 pub mod ir;
