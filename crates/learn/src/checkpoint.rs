@@ -138,27 +138,29 @@ impl<B: Body> Trainer<B> {
         let c = Container::from_bytes(bytes, &CHECKPOINT).map_err(format_error)?;
         let state: TrainerState =
             serde_json::from_slice(c.get("state").map_err(format_error)?).map_err(format_error)?;
-        let mut trainer =
-            Trainer::new(state.config, body, device).map_err(CheckpointError::Train)?;
-        trainer
-            .body
-            .load_state(c.get("body").map_err(format_error)?)
-            .map_err(|e| CheckpointError::Train(TrainError::Body(e)))?;
-        trainer.replay = Replay::from_bytes(c.get("replay").map_err(format_error)?)
+        // The replay first, checked against the config, so that the trainer is built around it
+        // (one replay in memory, not a fresh one beside it).
+        let replay = Replay::from_bytes(c.get("replay").map_err(format_error)?)
             .map_err(CheckpointError::Format)?;
-        let memory = &trainer.config.memory;
-        if (trainer.replay.capacity(), trainer.replay.stack_frames())
+        let memory = &state.config.memory;
+        if (replay.capacity(), replay.stack_frames())
             != (memory.replay_capacity, memory.stack_frames)
         {
             // Sampling stacks of another depth would fail at the first learning step.
             return Err(CheckpointError::Format(format!(
                 "its replay holds {} transitions of {}-frame states, its config says {} of {}",
-                trainer.replay.capacity(),
-                trainer.replay.stack_frames(),
+                replay.capacity(),
+                replay.stack_frames(),
                 memory.replay_capacity,
                 memory.stack_frames
             )));
         }
+        let mut trainer = Trainer::build(state.config, body, device, Some(replay))
+            .map_err(CheckpointError::Train)?;
+        trainer
+            .body
+            .load_state(c.get("body").map_err(format_error)?)
+            .map_err(|e| CheckpointError::Train(TrainError::Body(e)))?;
         let n = trainer.config.memory.stack_frames;
         let frames = c.get("frame_stack").map_err(format_error)?;
         if frames.len() != n * FRAME_LEN {

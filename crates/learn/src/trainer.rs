@@ -144,7 +144,18 @@ pub struct Trainer<B: Body> {
 impl<B: Body> Trainer<B> {
     /// A new run: fresh networks seeded from the config, an empty replay, and the first frame
     /// sensed to fill the short-term memory. `device` is a plain device (flex).
-    pub fn new(config: RunConfig, mut body: B, device: &Device) -> Result<Self, TrainError> {
+    pub fn new(config: RunConfig, body: B, device: &Device) -> Result<Self, TrainError> {
+        Self::build(config, body, device, None)
+    }
+
+    /// [`Trainer::new`], or with `replay` (read from a checkpoint, whose memory it is) in place
+    /// of a fresh one: a resume then holds one replay, not an empty one beside the one it read.
+    pub(crate) fn build(
+        config: RunConfig,
+        mut body: B,
+        device: &Device,
+        replay: Option<Replay>,
+    ) -> Result<Self, TrainError> {
         config.validate().map_err(TrainError::Config)?;
         let n = config.memory.stack_frames;
         let mut init_rng = Rng::for_stream(config.seed, INIT_STREAM);
@@ -159,15 +170,21 @@ impl<B: Body> Trainer<B> {
                 &mut init_rng,
             )),
         };
-        let mut replay = Replay::new(config.memory.replay_capacity, n)
-            .map_err(|e| TrainError::Config(e.within("memory")))?;
+        let fresh = replay.is_none();
+        let mut replay = match replay {
+            Some(replay) => replay,
+            None => Replay::new(config.memory.replay_capacity, n)
+                .map_err(|e| TrainError::Config(e.within("memory")))?,
+        };
         let mut stack = FrameStack::new(n).map_err(|e| TrainError::Config(e.within("memory")))?;
         let sensors = body.sense()?;
         let mut frame = Frame::zeros();
         let novelty = NoveltyMemory::default();
         fuse_with_visits(&sensors, body.pose(), &novelty, 0, &config, &mut frame);
         stack.push(&frame);
-        replay.push_first_frame(&frame);
+        if fresh {
+            replay.push_first_frame(&frame);
+        }
         Ok(Self {
             rng: Rng::for_stream(config.seed, AGENT_STREAM),
             config,
