@@ -7,71 +7,12 @@
 
 mod common;
 
-use common::{TempDir, agent, get_json, listening_url, post_json};
-use std::io::{BufRead, BufReader};
+use common::{ServeProcess, TempDir, agent, follow_events, get_json, post_json};
 use std::path::Path;
-use std::process::{Child, Command, Stdio};
+use std::process::Command;
 
 use mdrl_learn::{MetricRecord, Policy, cpu_device};
 use serde_json::Value;
-
-/// A running `mdrl serve` and its base URL.
-struct Server {
-    child: Child,
-    url: String,
-}
-
-impl Server {
-    /// Starts the server on a free port and waits for the line that says where it listens.
-    fn start(data: &Path) -> Self {
-        let mut child = Command::new(env!("CARGO_BIN_EXE_mdrl"))
-            .args(["serve", "--addr", "127.0.0.1:0", "--data"])
-            .arg(data)
-            .stdout(Stdio::piped())
-            .stderr(Stdio::null())
-            .spawn()
-            .expect("mdrl serve starts");
-        let mut line = String::new();
-        BufReader::new(child.stdout.take().unwrap())
-            .read_line(&mut line)
-            .unwrap();
-        let url = listening_url(&line);
-        Self { child, url }
-    }
-}
-
-impl Drop for Server {
-    fn drop(&mut self) {
-        let _ = self.child.kill();
-        let _ = self.child.wait();
-    }
-}
-
-/// Reads the run's SSE stream until `until` holds for an event; returns the events.
-fn follow(url: &str, id: &str, until: impl Fn(&str, &Value) -> bool) -> Vec<(String, Value)> {
-    let response = agent()
-        .get(&format!("{url}/api/runs/{id}/events"))
-        .call()
-        .unwrap();
-    assert_eq!(response.status().as_u16(), 200);
-    let reader = BufReader::new(response.into_body().into_reader());
-    let mut events = Vec::new();
-    let mut name = String::from("message");
-    for line in reader.lines() {
-        let line = line.unwrap();
-        if let Some(v) = line.strip_prefix("event:") {
-            name = v.trim().to_string();
-        } else if let Some(v) = line.strip_prefix("data:") {
-            let value: Value = serde_json::from_str(v.trim()).unwrap();
-            let stop = until(&name, &value);
-            events.push((name.clone(), value));
-            if stop {
-                return events;
-            }
-        }
-    }
-    panic!("the stream ended before the awaited event: {events:?}")
-}
 
 fn run_config(steps: u64) -> String {
     format!(
@@ -87,13 +28,13 @@ fn finished(name: &str, value: &Value) -> bool {
 #[test]
 fn a_posted_run_finishes_and_serves_metrics_and_weights() {
     let data = TempDir::new("serve-e2e");
-    let server = Server::start(&data.0);
+    let server = ServeProcess::start(&data.0, &[]);
     let url = &server.url;
     let (status, run) = post_json(&format!("{url}/api/runs"), &run_config(200));
     assert_eq!(status, 201, "{run}");
     let id = run["id"].as_str().unwrap();
 
-    let events = follow(url, id, finished);
+    let events = follow_events(url, id, finished);
     assert!(events.iter().any(|(n, _)| n == "progress"));
     assert_eq!(events.last().unwrap().1["step"], 200);
 
@@ -135,11 +76,11 @@ fn a_posted_run_finishes_and_serves_metrics_and_weights() {
 fn a_run_killed_with_its_server_resumes_with_every_step_recorded_once() {
     let data = TempDir::new("serve-crash");
     let id = {
-        let server = Server::start(&data.0);
+        let server = ServeProcess::start(&data.0, &[]);
         let (status, run) = post_json(&format!("{}/api/runs", server.url), &run_config(400));
         assert_eq!(status, 201, "{run}");
         let id = run["id"].as_str().unwrap().to_string();
-        follow(&server.url, &id, |n, v| {
+        follow_events(&server.url, &id, |n, v| {
             n == "progress" && v["step"].as_u64() >= Some(230)
         });
         id
@@ -149,13 +90,13 @@ fn a_run_killed_with_its_server_resumes_with_every_step_recorded_once() {
     let before: Vec<MetricRecord> = read_metrics(&dir);
     assert!(before.len() >= 4, "it got past a checkpoint: {before:?}");
 
-    let server = Server::start(&data.0);
+    let server = ServeProcess::start(&data.0, &[]);
     let url = &server.url;
     let (_, run) = get_json(&format!("{url}/api/runs/{id}"));
     assert_eq!(run["status"], "interrupted", "{run}");
     let (status, run) = post_json(&format!("{url}/api/runs/{id}/resume"), "");
     assert_eq!(status, 200, "{run}");
-    let events = follow(url, &id, finished);
+    let events = follow_events(url, &id, finished);
     let restarted_at = events
         .iter()
         .find(|(n, v)| n == "status" && v["status"] == "running")
@@ -182,10 +123,10 @@ fn a_run_killed_with_its_server_resumes_with_every_step_recorded_once() {
 #[test]
 fn sigterm_checkpoints_the_running_run_before_exiting() {
     let data = TempDir::new("serve-sigterm");
-    let mut server = Server::start(&data.0);
+    let mut server = ServeProcess::start(&data.0, &[]);
     let (_, run) = post_json(&format!("{}/api/runs", server.url), &run_config(5_000));
     let id = run["id"].as_str().unwrap().to_string();
-    let events = follow(&server.url, &id, |n, v| {
+    let events = follow_events(&server.url, &id, |n, v| {
         n == "progress" && v["step"].as_u64() >= Some(60)
     });
     let seen = events.last().unwrap().1["step"].as_u64().unwrap();

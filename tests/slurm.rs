@@ -21,10 +21,7 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::{Duration, Instant};
 
-use std::io::{BufRead, BufReader};
-use std::process::{Child, Stdio};
-
-use common::{TempDir, agent, get_json, listening_url, mdrl, ok, post_json};
+use common::{ServeProcess, TempDir, follow_events, get_json, mdrl, ok, post_json};
 use serde_json::Value;
 
 /// How long a short sweep may take on a loaded 2-core machine.
@@ -425,69 +422,15 @@ fn a_partition_that_does_not_exist_or_no_sbatch_gets_one_line_and_writes_nothing
     assert!(!out.exists(), "nothing written without sbatch");
 }
 
-/// `mdrl serve --executor slurm` on a free port, killed when dropped.
-struct Server {
-    child: Child,
-    url: String,
-}
+/// `mdrl serve --executor slurm` on a free port with `data` and `extra` flags.
+struct Server;
 
 impl Server {
-    fn start(data: &Path, extra: &[&str]) -> Self {
-        let mut child = Command::new(env!("CARGO_BIN_EXE_mdrl"))
-            .args([
-                "serve",
-                "--addr",
-                "127.0.0.1:0",
-                "--executor",
-                "slurm",
-                "--data",
-            ])
-            .arg(data)
-            .args(extra)
-            .stdout(Stdio::piped())
-            .stderr(Stdio::null())
-            .spawn()
-            .expect("mdrl serve starts");
-        let mut line = String::new();
-        BufReader::new(child.stdout.take().unwrap())
-            .read_line(&mut line)
-            .unwrap();
-        let url = listening_url(&line);
-        Self { child, url }
+    fn start(data: &Path, extra: &[&str]) -> ServeProcess {
+        let mut args = vec!["--executor", "slurm"];
+        args.extend_from_slice(extra);
+        ServeProcess::start(data, &args)
     }
-}
-
-impl Drop for Server {
-    fn drop(&mut self) {
-        let _ = self.child.kill();
-        let _ = self.child.wait();
-    }
-}
-
-/// Reads the run's SSE stream until `until` holds for an event; the events.
-fn follow(url: &str, id: &str, until: impl Fn(&str, &Value) -> bool) -> Vec<(String, Value)> {
-    let response = agent()
-        .get(&format!("{url}/api/runs/{id}/events"))
-        .call()
-        .unwrap();
-    assert_eq!(response.status().as_u16(), 200);
-    let reader = BufReader::new(response.into_body().into_reader());
-    let mut events = Vec::new();
-    let mut name = String::from("message");
-    for line in reader.lines() {
-        let line = line.unwrap();
-        if let Some(v) = line.strip_prefix("event:") {
-            name = v.trim().to_string();
-        } else if let Some(v) = line.strip_prefix("data:") {
-            let value: Value = serde_json::from_str(v.trim()).unwrap();
-            let stop = until(&name, &value);
-            events.push((name.clone(), value));
-            if stop {
-                return events;
-            }
-        }
-    }
-    panic!("the stream ended before the awaited event: {events:?}")
 }
 
 const SERVER_RUN: &str = r#"{"preset": "dqn-n8", "world": "simple", "steps": 3000, "seed": 3,
@@ -513,7 +456,7 @@ fn the_server_runs_a_run_as_a_slurm_job_follows_it_live_and_stops_and_resumes_it
     });
 
     // The SSE stream follows it: running, then progress with metrics.
-    let events = follow(&server.url, &id, |name, v| {
+    let events = follow_events(&server.url, &id, |name, v| {
         name == "progress" && v["step"].as_u64().is_some_and(|s| s >= 300)
     });
     assert!(
@@ -543,7 +486,7 @@ fn the_server_runs_a_run_as_a_slurm_job_follows_it_live_and_stops_and_resumes_it
     // Resume: a new job, from the checkpoint.
     let (code, resumed) = post_json(&format!("{}/api/runs/{id}/resume", server.url), "");
     assert_eq!(code, 200, "{resumed}");
-    follow(&server.url, &id, |name, v| {
+    follow_events(&server.url, &id, |name, v| {
         name == "progress" && v["step"].as_u64().is_some_and(|s| s > at + 100)
     });
     // The server dies; the job goes on, and the next server follows it to the end.
@@ -554,7 +497,7 @@ fn the_server_runs_a_run_as_a_slurm_job_follows_it_live_and_stops_and_resumes_it
         found["status"] == "running" || found["status"] == "finished",
         "a restarted server follows the job: {found}"
     );
-    let events = follow(&server.url, &id, |name, v| {
+    let events = follow_events(&server.url, &id, |name, v| {
         name == "status" && v["status"] != "queued" && v["status"] != "running"
     });
     let end = &events.last().unwrap().1;

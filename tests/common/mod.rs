@@ -3,8 +3,9 @@
 //! the handling of child processes (the address `mdrl serve` prints, waiting for an exit).
 #![allow(dead_code)]
 
-use std::path::PathBuf;
-use std::process::{Child, Command, ExitStatus, Output};
+use std::io::{BufRead, BufReader};
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, ExitStatus, Output, Stdio};
 use std::time::{Duration, Instant};
 
 use serde_json::Value;
@@ -97,4 +98,68 @@ pub fn wait_exit(child: &mut Child, deadline: Duration) -> ExitStatus {
         // Polling a child's exit has no event to wait on; this only paces the poll.
         std::thread::sleep(Duration::from_millis(20));
     }
+}
+
+/// A running `mdrl serve` on a free port and its base URL; killed when dropped.
+pub struct ServeProcess {
+    pub child: Child,
+    pub url: String,
+}
+
+impl ServeProcess {
+    /// Starts `mdrl serve --addr 127.0.0.1:0 --data DATA` with `extra` flags and waits for the
+    /// line that says where it listens.
+    pub fn start(data: &Path, extra: &[&str]) -> Self {
+        let mut child = Command::new(env!("CARGO_BIN_EXE_mdrl"))
+            .args(["serve", "--addr", "127.0.0.1:0", "--data"])
+            .arg(data)
+            .args(extra)
+            .stdout(Stdio::piped())
+            .stderr(Stdio::null())
+            .spawn()
+            .expect("mdrl serve starts");
+        let mut line = String::new();
+        BufReader::new(child.stdout.take().unwrap())
+            .read_line(&mut line)
+            .unwrap();
+        let url = listening_url(&line);
+        Self { child, url }
+    }
+}
+
+impl Drop for ServeProcess {
+    fn drop(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
+
+/// Reads run `id`'s SSE stream until `until` holds for an event; the events so far.
+pub fn follow_events(
+    url: &str,
+    id: &str,
+    until: impl Fn(&str, &Value) -> bool,
+) -> Vec<(String, Value)> {
+    let response = agent()
+        .get(&format!("{url}/api/runs/{id}/events"))
+        .call()
+        .unwrap();
+    assert_eq!(response.status().as_u16(), 200);
+    let reader = BufReader::new(response.into_body().into_reader());
+    let mut events = Vec::new();
+    let mut name = String::from("message");
+    for line in reader.lines() {
+        let line = line.unwrap();
+        if let Some(v) = line.strip_prefix("event:") {
+            name = v.trim().to_string();
+        } else if let Some(v) = line.strip_prefix("data:") {
+            let value: Value = serde_json::from_str(v.trim()).unwrap();
+            let stop = until(&name, &value);
+            events.push((name.clone(), value));
+            if stop {
+                return events;
+            }
+        }
+    }
+    panic!("the stream ended before the awaited event: {events:?}")
 }

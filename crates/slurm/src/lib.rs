@@ -87,6 +87,32 @@ fn check_word(flag: &str, value: &str) -> Result<(), String> {
     Ok(())
 }
 
+/// The body of a batch script after its `#SBATCH` lines: `hello` echoed (what the task is),
+/// then `command` run in the background with its compute threads set to the CPUs Slurm gave,
+/// every SIGTERM to the batch shell passed on to it, and its exit status left in `$status`
+/// once it has ended. Slurm signals the batch shell (`--signal=B:`, `scancel --batch`), and a
+/// shell that died of the signal would take the command down with it before it could
+/// checkpoint; a shell waiting in the foreground would not act on the signal until the
+/// command ended.
+pub fn run_forwarding_term(hello: &str, command: &str) -> String {
+    format!(
+        r#"
+set -u
+export RAYON_NUM_THREADS="${{SLURM_CPUS_PER_TASK:-1}}"
+echo "{hello} on $(hostname), restart ${{SLURM_RESTART_COUNT:-0}}, $(date -u +%FT%TZ)"
+{command} &
+task=$!
+trap 'kill -TERM "$task" 2> /dev/null' TERM
+while :; do
+  wait "$task"
+  kill -0 "$task" 2> /dev/null || break
+done
+wait "$task"
+status=$?
+"#
+    )
+}
+
 /// A path as one bash word, in single quotes.
 pub fn quoted(path: &Path) -> String {
     format!("'{}'", path.display().to_string().replace('\'', r"'\''"))

@@ -19,7 +19,7 @@ use std::sync::atomic::{AtomicU8, Ordering};
 use std::time::{Duration, Instant};
 
 use mdrl_learn::MetricRecord;
-use mdrl_slurm::{SlurmOptions, client, quoted};
+use mdrl_slurm::{SlurmOptions, client, quoted, run_forwarding_term};
 use serde::{Deserialize, Serialize};
 
 use super::{Inner, SHUTTING_DOWN, STOP_REQUESTED};
@@ -83,23 +83,15 @@ fn render(executor: &SlurmExecutor, id: &str, dir: &Path) -> String {
     for option in options {
         text.push_str(&format!("#SBATCH {option}\n"));
     }
-    text.push_str(&format!(
-        r#"
-set -u
-export RAYON_NUM_THREADS="${{SLURM_CPUS_PER_TASK:-1}}"
-echo "job ${{SLURM_JOB_ID}} on $(hostname), restart ${{SLURM_RESTART_COUNT:-0}}, $(date -u +%FT%TZ)"
-{mdrl} train --resume {dir} --quiet &
-task=$!
-trap 'kill -TERM "$task" 2> /dev/null' TERM
-while :; do
-  wait "$task"
-  kill -0 "$task" 2> /dev/null || break
-done
-wait "$task"
-"#,
-        mdrl = quoted(&executor.mdrl),
-        dir = quoted(dir),
+    text.push_str(&run_forwarding_term(
+        "job ${SLURM_JOB_ID}",
+        &format!(
+            "{} train --resume {} --quiet",
+            quoted(&executor.mdrl),
+            quoted(dir)
+        ),
     ));
+    text.push_str("exit \"$status\"\n");
     text
 }
 

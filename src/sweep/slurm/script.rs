@@ -13,7 +13,7 @@
 
 use std::path::{Path, PathBuf};
 
-use mdrl_slurm::{EXIT_INTERRUPTED, SlurmOptions, quoted};
+use mdrl_slurm::{EXIT_INTERRUPTED, SlurmOptions, quoted, run_forwarding_term};
 
 /// How far ahead of its time limit a task is warned.
 pub const WARNING_S: u32 = 120;
@@ -115,23 +115,19 @@ pub fn render(stage: Stage, input: &ScriptInput) -> String {
     for option in &sbatch {
         text.push_str(&format!("#SBATCH {option}\n"));
     }
+    text.push_str(&run_forwarding_term(
+        "task ${SLURM_ARRAY_TASK_ID} of job ${SLURM_ARRAY_JOB_ID}",
+        &format!(
+            "{} sweep-task {} --stage {} --index \"$SLURM_ARRAY_TASK_ID\"",
+            quoted(&input.mdrl),
+            quoted(input.dir),
+            stage.name()
+        ),
+    ));
+    // Stopped by a signal with its checkpoint saved: requeued if the job still runs (the time
+    // limit's warning); a requeue, a preemption or a cancel has moved it on already.
     text.push_str(&format!(
-        r#"
-set -u
-export RAYON_NUM_THREADS="${{SLURM_CPUS_PER_TASK:-1}}"
-echo "task ${{SLURM_ARRAY_TASK_ID}} of job ${{SLURM_ARRAY_JOB_ID}} on $(hostname), restart ${{SLURM_RESTART_COUNT:-0}}, $(date -u +%FT%TZ)"
-{mdrl} sweep-task {sweep} --stage {stage} --index "$SLURM_ARRAY_TASK_ID" &
-task=$!
-# A SIGTERM (the time limit's warning, a requeue, a preemption, a cancel) goes to the task,
-# which checkpoints and exits {interrupted}.
-trap 'kill -TERM "$task" 2> /dev/null' TERM
-while :; do
-  wait "$task"
-  kill -0 "$task" 2> /dev/null || break
-done
-wait "$task"
-status=$?
-if [ "$status" = {interrupted} ]; then
+        r#"if [ "$status" = {EXIT_INTERRUPTED} ]; then
   state=$(squeue -h -j "$SLURM_JOB_ID" -o %T 2> /dev/null)
   if [ "$state" = RUNNING ]; then
     echo "stopped before the time limit: requeued to resume from the checkpoint"
@@ -139,11 +135,7 @@ if [ "$status" = {interrupted} ]; then
   fi
 fi
 exit "$status"
-"#,
-        mdrl = quoted(&input.mdrl),
-        sweep = quoted(input.dir),
-        stage = stage.name(),
-        interrupted = EXIT_INTERRUPTED,
+"#
     ));
     text
 }
