@@ -80,18 +80,23 @@ fn write_sweep(
     path
 }
 
-/// Submits `sweep` into `out` with `args`; the training and evaluation job ids.
-fn submit(sweep: &Path, out: &Path, args: &[&str]) -> (String, String) {
+/// `mdrl sweep SWEEP --out OUT` with `extra`, which must succeed; its standard output.
+fn sweep_ok(sweep: &Path, out: &Path, extra: &[&str]) -> String {
     let mut all = vec![
         "sweep",
         sweep.to_str().unwrap(),
         "--out",
         out.to_str().unwrap(),
-        "--executor",
-        "slurm",
     ];
+    all.extend_from_slice(extra);
+    ok(&all)
+}
+
+/// Submits `sweep` into `out` with `args`; the training and evaluation job ids.
+fn submit(sweep: &Path, out: &Path, args: &[&str]) -> (String, String) {
+    let mut all = vec!["--executor", "slurm"];
     all.extend_from_slice(args);
-    let printed = ok(&all);
+    let printed = sweep_ok(sweep, out, &all);
     let record: Value =
         serde_json::from_slice(&std::fs::read(out.join("slurm/jobs.json")).unwrap()).unwrap();
     let last = record["submissions"]
@@ -195,13 +200,7 @@ fn a_sweep_runs_as_a_job_array_then_a_dependent_evaluation_and_reports_as_the_lo
     );
     wait_gone(&[&train, &evaluate]);
 
-    let status = ok(&[
-        "sweep",
-        sweep.to_str().unwrap(),
-        "--out",
-        on_slurm.to_str().unwrap(),
-        "--status",
-    ]);
+    let status = sweep_ok(&sweep, &on_slurm, &["--status"]);
     for config in ["n1", "n4"] {
         for seed in [1, 2] {
             let line = status
@@ -218,14 +217,7 @@ fn a_sweep_runs_as_a_job_array_then_a_dependent_evaluation_and_reports_as_the_lo
     }
 
     let local = tmp.0.join("local");
-    ok(&[
-        "sweep",
-        sweep.to_str().unwrap(),
-        "--out",
-        local.to_str().unwrap(),
-        "--jobs",
-        "2",
-    ]);
+    sweep_ok(&sweep, &local, &["--jobs", "2"]);
     for ((name, slurm_table), (_, local_table)) in report_tables(&on_slurm)
         .into_iter()
         .zip(report_tables(&local))
@@ -352,13 +344,7 @@ fn a_failed_task_shows_the_tail_of_its_log_in_the_status() {
     wait_for("the training task to fail", SWEEP_DEADLINE, || {
         queue_state(&format!("{train}_0")).is_none()
     });
-    let status = ok(&[
-        "sweep",
-        sweep.to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-        "--status",
-    ]);
+    let status = sweep_ok(&sweep, &out, &["--status"]);
     let lines: Vec<&str> = status.lines().collect();
     let at = lines
         .iter()
