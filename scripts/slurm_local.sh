@@ -23,10 +23,17 @@ if [ -z "$action" ] || [ -z "$dir" ]; then
   exit 2
 fi
 
+# Stops the three daemons and waits (up to 10 s each) until they have exited, so that their
+# folders can be removed after this returns.
 stop_daemons() {
   for daemon in slurmd slurmctld munged; do
     if [ -f "$dir/$daemon.pid" ]; then
-      kill "$(cat "$dir/$daemon.pid")" 2>/dev/null || true
+      pid=$(cat "$dir/$daemon.pid")
+      kill "$pid" 2>/dev/null || true
+      for _ in $(seq 1 100); do
+        kill -0 "$pid" 2>/dev/null || break
+        sleep 0.1
+      done
       rm -f "$dir/$daemon.pid"
     fi
   done

@@ -9,7 +9,8 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 
 cluster=$(mktemp -d /tmp/mdrl-slurm-XXXXXX)
-trap 'bash scripts/slurm_local.sh stop "$cluster"; rm -rf "$cluster"' EXIT
+# The tests' exit status is the script's, whatever the clean-up does.
+trap 'status=$?; bash scripts/slurm_local.sh stop "$cluster"; rm -rf "$cluster" 2> /dev/null || true; exit $status' EXIT
 set +e
 started=$(bash scripts/slurm_local.sh start "$cluster")
 code=$?
