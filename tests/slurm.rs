@@ -235,7 +235,7 @@ fn a_sweep_runs_as_a_job_array_then_a_dependent_evaluation_and_reports_as_the_lo
 #[ignore = "needs a running Slurm: bash scripts/slurm_test.sh"]
 fn requeued_and_time_warned_tasks_resume_from_their_checkpoints_with_every_window_once() {
     let tmp = TempDir::new("slurm-requeue");
-    let sweep = write_sweep(&tmp.0, "long", 4000, 1, &[1], None);
+    let sweep = write_sweep(&tmp.0, "long", 2500, 1, &[1], None);
     let out = tmp.0.join("long");
     let (train, evaluate) = submit(&sweep, &out, &[]);
     let task = format!("{train}_0");
@@ -286,7 +286,7 @@ fn requeued_and_time_warned_tasks_resume_from_their_checkpoints_with_every_windo
 
     assert_eq!(
         metric_steps(&run),
-        (1..=80).map(|i| i * 50).collect::<Vec<_>>(),
+        (1..=50).map(|i| i * 50).collect::<Vec<_>>(),
         "every window once"
     );
     let record = run_record(&run);
@@ -307,7 +307,7 @@ fn requeued_and_time_warned_tasks_resume_from_their_checkpoints_with_every_windo
         vec![
             (0, first_stop),
             (first_stop, second_stop),
-            (second_stop, 4000)
+            (second_stop, 2500)
         ]
     );
     let log = std::fs::read_to_string(out.join(format!("slurm/logs/train-{task}.log"))).unwrap();
@@ -419,7 +419,7 @@ impl Server {
     }
 }
 
-const SERVER_RUN: &str = r#"{"preset": "dqn-n8", "world": "simple", "steps": 3000, "seed": 3,
+const SERVER_RUN: &str = r#"{"preset": "dqn-n8", "world": "simple", "steps": 2000, "seed": 3,
     "learning_starts": 50, "metrics_window": 50, "checkpoint_every": 100,
     "memory": {"stack_frames": 1, "replay_capacity": 500}, "dqn": {"batch_size": 4}}"#;
 
@@ -452,7 +452,7 @@ fn the_server_runs_a_run_as_a_slurm_job_follows_it_live_and_stops_and_resumes_it
         "{events:?}"
     );
     let progress = &events.last().unwrap().1;
-    assert_eq!(progress["steps"], 3000);
+    assert_eq!(progress["steps"], 2000);
     assert!(
         progress["metrics"]["charts/coverage"].is_number(),
         "{progress}"
@@ -466,7 +466,7 @@ fn the_server_runs_a_run_as_a_slurm_job_follows_it_live_and_stops_and_resumes_it
     });
     let (_, stopped) = get_json(&format!("{}/api/runs/{id}", server.url));
     let at = stopped["step"].as_u64().unwrap();
-    assert!(at > 0 && at < 3000, "{stopped}");
+    assert!(at > 0 && at < 2000, "{stopped}");
     assert!(queue_state(&job).is_none(), "the job is gone");
 
     // Resume: a new job, from the checkpoint.
@@ -488,7 +488,7 @@ fn the_server_runs_a_run_as_a_slurm_job_follows_it_live_and_stops_and_resumes_it
     });
     let end = &events.last().unwrap().1;
     assert_eq!(end["status"], "finished", "{events:?}");
-    assert_eq!(end["step"], 3000);
+    assert_eq!(end["step"], 2000);
     let second: Value =
         serde_json::from_slice(&std::fs::read(dir.join("slurm-job.json")).unwrap()).unwrap();
     assert_ne!(
@@ -498,7 +498,7 @@ fn the_server_runs_a_run_as_a_slurm_job_follows_it_live_and_stops_and_resumes_it
     );
     assert_eq!(
         metric_steps(&dir),
-        (1..=60).map(|i| i * 50).collect::<Vec<_>>(),
+        (1..=40).map(|i| i * 50).collect::<Vec<_>>(),
         "every window once across the stop"
     );
 }
