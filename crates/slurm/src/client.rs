@@ -106,53 +106,69 @@ pub fn terminate(job: &str) -> Result<(), String> {
 /// scontrol's once it ended; `None` where no tool knows it (it ended long ago, or Slurm is
 /// gone).
 pub fn job_state(job: &str) -> Option<TaskState> {
-    let queued = Command::new("squeue")
-        .args(["-h", "-j", job, "-o", "%T|%r"])
-        .output()
-        .ok()
-        .filter(|o| o.status.success())
-        .and_then(|o| {
-            let text = String::from_utf8_lossy(&o.stdout).into_owned();
-            let (state, reason) = text.lines().next()?.split_once('|')?;
-            Some(TaskState {
-                state: state.trim().to_string(),
-                detail: reason.trim().to_string(),
-            })
-        });
-    if queued.is_some() {
-        return queued;
+    if let Some(lines) = lines_of("squeue", &["-h", "-j", job, "-o", "%T|%r"])
+        && let Some(state) = lines.first().and_then(|l| squeue_state(l))
+    {
+        return Some(state);
     }
-    let accounted = Command::new("sacct")
-        .args(["-n", "-P", "-X", "-j", job, "-o", "State,ExitCode"])
-        .output()
-        .ok()
-        .filter(|o| o.status.success())
-        .and_then(|o| {
-            let text = String::from_utf8_lossy(&o.stdout).into_owned();
-            let (state, exit) = text.lines().next()?.split_once('|')?;
-            Some(TaskState {
-                state: state.split_whitespace().next()?.to_string(),
-                detail: format!("exit code {}", exit.trim()),
-            })
-        });
-    if accounted.is_some() {
-        return accounted;
+    if let Some(lines) = lines_of(
+        "sacct",
+        &["-n", "-P", "-X", "-j", job, "-o", "State,ExitCode"],
+    ) && let Some(state) = lines.first().and_then(|l| sacct_state(l))
+    {
+        return Some(state);
     }
-    let output = Command::new("scontrol")
-        .args(["show", "job", "-o", job])
-        .output()
-        .ok()
-        .filter(|o| o.status.success())?;
-    let text = String::from_utf8_lossy(&output.stdout).into_owned();
-    let fields: BTreeMap<&str, &str> = text
-        .split_whitespace()
+    let lines = lines_of("scontrol", &["show", "job", "-o", job])?;
+    let fields = scontrol_fields(lines.first()?);
+    scontrol_state(&fields)
+}
+
+/// The lines `tool` prints with `args`, if it runs and succeeds.
+fn lines_of(tool: &str, args: &[&str]) -> Option<Vec<String>> {
+    let output = Command::new(tool).args(args).output().ok()?;
+    output.status.success().then(|| {
+        String::from_utf8_lossy(&output.stdout)
+            .lines()
+            .map(str::to_string)
+            .collect()
+    })
+}
+
+/// squeue's `STATE|REASON`.
+fn squeue_state(line: &str) -> Option<TaskState> {
+    let (state, reason) = line.split_once('|')?;
+    Some(TaskState {
+        state: state.trim().to_string(),
+        detail: reason.trim().to_string(),
+    })
+}
+
+/// sacct's `STATE|EXITCODE` (`CANCELLED by 0` is CANCELLED).
+fn sacct_state(line: &str) -> Option<TaskState> {
+    let (state, exit) = line.split_once('|')?;
+    Some(TaskState {
+        state: state.split_whitespace().next()?.to_string(),
+        detail: format!("exit code {}", exit.trim()),
+    })
+}
+
+/// One line of `scontrol show job -o` as its `KEY=VALUE` fields.
+fn scontrol_fields(line: &str) -> BTreeMap<&str, &str> {
+    line.split_whitespace()
         .filter_map(|field| field.split_once('='))
-        .collect();
+        .collect()
+}
+
+/// A job's state from its scontrol fields: its reason while it has one, else its exit code.
+fn scontrol_state(fields: &BTreeMap<&str, &str>) -> Option<TaskState> {
+    let detail = match (fields.get("Reason"), fields.get("ExitCode")) {
+        (Some(reason), _) if *reason != "None" => reason.to_string(),
+        (_, Some(exit)) => format!("exit code {exit}"),
+        _ => String::new(),
+    };
     Some(TaskState {
         state: fields.get("JobState")?.to_string(),
-        detail: fields
-            .get("ExitCode")
-            .map_or(String::new(), |e| format!("exit code {e}")),
+        detail,
     })
 }
 
@@ -194,23 +210,13 @@ pub fn array_states(jobs: &[&str]) -> BTreeMap<(String, usize), TaskState> {
     ended_states(jobs, &mut states);
     // squeue's view is the newest: it overrides what the accounting says.
     let list = jobs.join(",");
-    if let Ok(output) = Command::new("squeue")
-        .args(["-h", "-r", "-j", &list, "-o", "%i|%T|%r"])
-        .output()
-        && output.status.success()
+    for line in lines_of("squeue", &["-h", "-r", "-j", &list, "-o", "%i|%T|%r"]).unwrap_or_default()
     {
-        for line in String::from_utf8_lossy(&output.stdout).lines() {
-            let fields: Vec<&str> = line.split('|').collect();
-            if let [id, state, reason] = fields.as_slice() {
-                for key in array_tasks(id) {
-                    states.insert(
-                        key,
-                        TaskState {
-                            state: state.to_string(),
-                            detail: reason.to_string(),
-                        },
-                    );
-                }
+        if let Some((id, rest)) = line.split_once('|')
+            && let Some(state) = squeue_state(rest)
+        {
+            for key in array_tasks(id) {
+                states.insert(key, state.clone());
             }
         }
     }
@@ -251,24 +257,14 @@ fn expand_indices(text: &str) -> Vec<usize> {
 
 fn ended_states(jobs: &[&str], states: &mut BTreeMap<(String, usize), TaskState>) {
     let list = jobs.join(",");
-    let sacct = Command::new("sacct")
-        .args(["-n", "-P", "-X", "-j", &list, "-o", "JobID,State,ExitCode"])
-        .output();
-    if let Ok(output) = sacct
-        && output.status.success()
-    {
-        for line in String::from_utf8_lossy(&output.stdout).lines() {
-            let fields: Vec<&str> = line.split('|').collect();
-            if let [id, state, exit] = fields.as_slice() {
+    let sacct = ["-n", "-P", "-X", "-j", &list, "-o", "JobID,State,ExitCode"];
+    if let Some(lines) = lines_of("sacct", &sacct) {
+        for line in lines {
+            if let Some((id, rest)) = line.split_once('|')
+                && let Some(state) = sacct_state(rest)
+            {
                 for key in array_tasks(id) {
-                    states.insert(
-                        key,
-                        TaskState {
-                            // `CANCELLED by 0` → CANCELLED.
-                            state: state.split_whitespace().next().unwrap_or("").to_string(),
-                            detail: format!("exit code {exit}"),
-                        },
-                    );
+                    states.insert(key, state.clone());
                 }
             }
         }
@@ -276,37 +272,17 @@ fn ended_states(jobs: &[&str], states: &mut BTreeMap<(String, usize), TaskState>
     }
     // No accounting: slurmctld remembers an ended job for MinJobAge seconds.
     for job in jobs {
-        let Ok(output) = Command::new("scontrol")
-            .args(["show", "job", "-o", job])
-            .output()
-        else {
-            return;
-        };
-        for line in String::from_utf8_lossy(&output.stdout).lines() {
-            let fields: BTreeMap<&str, &str> = line
-                .split_whitespace()
-                .filter_map(|field| field.split_once('='))
-                .collect();
+        for line in lines_of("scontrol", &["show", "job", "-o", job]).unwrap_or_default() {
+            let fields = scontrol_fields(&line);
             let (Some(array_job), Some(indices), Some(state)) = (
                 fields.get("ArrayJobId"),
                 fields.get("ArrayTaskId"),
-                fields.get("JobState"),
+                scontrol_state(&fields),
             ) else {
                 continue;
             };
-            let detail = match (fields.get("Reason"), fields.get("ExitCode")) {
-                (Some(reason), _) if *reason != "None" => reason.to_string(),
-                (_, Some(exit)) => format!("exit code {exit}"),
-                _ => String::new(),
-            };
             for index in expand_indices(indices) {
-                states.insert(
-                    (array_job.to_string(), index),
-                    TaskState {
-                        state: state.to_string(),
-                        detail: detail.clone(),
-                    },
-                );
+                states.insert((array_job.to_string(), index), state.clone());
             }
         }
     }
@@ -324,6 +300,35 @@ pub fn any_active(jobs: &[&str]) -> bool {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn each_tool_s_line_gives_the_state_and_its_detail() {
+        let state = |state: &str, detail: &str| TaskState {
+            state: state.into(),
+            detail: detail.into(),
+        };
+        assert_eq!(
+            squeue_state("PENDING|BeginTime"),
+            Some(state("PENDING", "BeginTime"))
+        );
+        assert_eq!(
+            sacct_state("CANCELLED by 0|75:0"),
+            Some(state("CANCELLED", "exit code 75:0"))
+        );
+        let line = "JobId=33 ArrayJobId=33 ArrayTaskId=0%1 JobState=CANCELLED Reason=DependencyNeverSatisfied ExitCode=0:0";
+        let fields = scontrol_fields(line);
+        assert_eq!(fields.get("ArrayTaskId"), Some(&"0%1"));
+        assert_eq!(
+            scontrol_state(&fields),
+            Some(state("CANCELLED", "DependencyNeverSatisfied"))
+        );
+        let ended = scontrol_fields("JobState=COMPLETED Reason=None ExitCode=0:0");
+        assert_eq!(
+            scontrol_state(&ended),
+            Some(state("COMPLETED", "exit code 0:0"))
+        );
+        assert_eq!(squeue_state("no separator"), None);
+    }
 
     #[test]
     fn array_task_ids_split_into_job_and_indices() {
