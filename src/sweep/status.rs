@@ -40,14 +40,16 @@ pub fn lines(spec: &SweepSpec, dir: &Path) -> Vec<String> {
         }
         None => Default::default(),
     };
-    let training = Task::training(spec);
+    // Task::training is Task::all's runs in order: the k-th run is training task k.
+    let mut runs_seen = 0;
     for (index, task) in Task::all(spec).iter().enumerate() {
+        let train_index = matches!(task, Task::Run { .. }).then(|| {
+            runs_seen += 1;
+            runs_seen - 1
+        });
         let mut line = format!("{}: {}", task.label(spec), task::progress(spec, dir, task));
         let mut tails = Vec::new();
         if let Some(s) = &submission {
-            let train_index = training
-                .iter()
-                .position(|t| t.dir(spec, dir) == task.dir(spec, dir));
             let stages = [
                 train_index.map(|i| (Stage::Train, &s.train_job, i)),
                 Some((Stage::Evaluate, &s.evaluate_job, index)),
