@@ -383,8 +383,8 @@ pub struct EvalArgs {
     /// weights' own setting (`actions.turn_commit_steps`; 1 leaves every action open).
     #[arg(long, value_name = "STEPS", allow_negative_numbers = true)]
     pub turn_commit_steps: Option<u32>,
-    /// Drive with Forward closed while a bumper is pressed (`actions.bumper_shield`), `on` or
-    /// `off`, instead of the weights' own setting.
+    /// Drive with Forward (DQN) or the gas (DDPG) closed while a bumper is pressed
+    /// (`actions.bumper_shield`), `on` or `off`, instead of the weights' own setting.
     #[arg(long, value_name = "on|off", value_parser = parse_on_off)]
     pub bumper_shield: Option<bool>,
 }

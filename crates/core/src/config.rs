@@ -345,7 +345,9 @@ pub struct ActionConfig {
     /// Needs `fusion.bumpers` and `fusion.no_reading_as_far` (without them a zero band can also
     /// be the camera's blind spot). Off in the paper's presets. Our extension: with the turns
     /// committed, the development world's policies drove into a contact and pushed against it
-    /// for thousands of steps (docs/DECISIONS.md).
+    /// for thousands of steps (docs/DECISIONS.md). For DDPG the shield closes the gas: the
+    /// actor's turn is driven with no forward speed, so it turns in place, and the learning
+    /// target and the actor's update take the gas as 0 where it is closed.
     pub bumper_shield: bool,
 }
 

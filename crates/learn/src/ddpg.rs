@@ -170,7 +170,11 @@ impl DdpgAgent {
         );
 
         // Critic: y = r + γ Q′(s′, μ′(s′)) (paper eq. 3), minimise (Q(s, a) − y)² (eq. 2).
-        let next_actions = self.actor_target.forward(next_states.clone());
+        // Where the bumper shield closes the gas in s′, μ′(s′) is driven with gas 0.
+        let next_actions = shielded(
+            self.actor_target.forward(next_states.clone()),
+            &batch.next_forward_closed,
+        );
         let next_q = self.critic_target.forward(next_states, next_actions);
         let targets = (rewards + next_q.mul_scalar(self.config.gamma)).autodiff();
         let critic_loss = MseLoss::new().forward(
@@ -189,11 +193,11 @@ impl DdpgAgent {
 
         // Actor: ascend Q(s, μ(s)) (eq. 4). The critic's weights are held fixed (a plain copy), so
         // the gradient reaches only the actor, through the action.
+        // Where the shield closes the gas in s, the critic scores the action as driven, gas 0, and
+        // no gradient reaches the gas there.
         let critic = self.critic.valid();
-        let actor_loss = critic
-            .forward(states.clone(), self.actor.forward(states))
-            .mean()
-            .neg();
+        let actions = shielded(self.actor.forward(states.clone()), &batch.forward_closed);
+        let actor_loss = critic.forward(states, actions).mean().neg();
         let actor_loss_value = actor_loss.clone().into_scalar::<f32>();
         let mut grads = GradientsParams::from_grads(actor_loss.backward(), &self.actor);
         clip_by_global_norm(&self.actor, &mut grads, self.config.max_grad_norm);
@@ -266,6 +270,30 @@ impl DdpgAgent {
     }
 }
 
+/// `actions` (`[batch, 2]`, turn and gas) with the gas set to 0 in the rows `closed` marks: the
+/// bumper shield's closed gas (`actions.bumper_shield`). Unchanged when nothing is closed.
+fn shielded(actions: Tensor<2>, closed: &[bool]) -> Tensor<2> {
+    if !closed.contains(&true) {
+        return actions;
+    }
+    let open: Vec<f32> = closed
+        .iter()
+        .flat_map(|&c| [1.0, if c { 0.0 } else { 1.0 }])
+        .collect();
+    let open = Tensor::from_data(TensorData::new(open, [closed.len(), 2]), &actions.device());
+    actions * open
+}
+
+/// The gas the bumper shield leaves `action` (`actions.bumper_shield`): none while `contact`,
+/// so the turn is driven in place.
+pub fn shield_gas(action: ContinuousAction, contact: bool) -> ContinuousAction {
+    if contact {
+        ContinuousAction::new(action.turn, 0.0)
+    } else {
+        action
+    }
+}
+
 /// The exploration noise (Algorithm 1, line 48) on an actor's action computed anywhere: by
 /// [`DdpgAgent::act`], or by the same weights on another device (the browser's WebGPU).
 pub fn explore(clean: ContinuousAction, sigma: f32, rng: &mut Rng) -> ContinuousAction {
@@ -288,4 +316,32 @@ pub fn actor_action(
         .try_into_vec::<f32>()
         .expect("f32 output");
     ContinuousAction::new(out[0], out[1])
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_shield_zeroes_only_the_gas_of_closed_rows() {
+        let device = crate::cpu_device();
+        let actions = Tensor::<2>::from_data(
+            TensorData::new(vec![0.5f32, 0.8, -0.3, 0.9, 0.1, 0.4], [3, 2]),
+            &device,
+        );
+        let open: Vec<f32> = shielded(actions.clone(), &[false, false, false])
+            .into_data()
+            .try_into_vec()
+            .unwrap();
+        assert_eq!(open, vec![0.5, 0.8, -0.3, 0.9, 0.1, 0.4]);
+        let closed: Vec<f32> = shielded(actions, &[false, true, false])
+            .into_data()
+            .try_into_vec()
+            .unwrap();
+        assert_eq!(closed, vec![0.5, 0.8, -0.3, 0.0, 0.1, 0.4]);
+        let driven = shield_gas(ContinuousAction::new(-0.3, 0.9), true);
+        assert_eq!((driven.turn, driven.gas), (-0.3, 0.0));
+        let free = shield_gas(ContinuousAction::new(-0.3, 0.9), false);
+        assert_eq!((free.turn, free.gas), (-0.3, 0.9));
+    }
 }

@@ -49,9 +49,13 @@ pub struct Batch {
     pub rewards: Vec<f32>,
     /// How many transitions the batch holds.
     pub size: usize,
-    /// Per transition, whether Forward is closed in s′ (`actions.bumper_shield`): filled by
-    /// [`Batch::mark_forward_closed`], empty when nothing is closed.
+    /// Per transition, whether Forward (DQN) or the gas (DDPG) is closed in s′
+    /// (`actions.bumper_shield`): filled by [`Batch::mark_forward_closed`], empty when nothing
+    /// is closed.
     pub next_forward_closed: Vec<bool>,
+    /// The same for s, which DDPG's actor update needs (the action it scores there is the
+    /// actor's, not the stored one).
+    pub forward_closed: Vec<bool>,
 }
 
 impl Replay {
@@ -213,6 +217,7 @@ impl Replay {
         batch.actions.clear();
         batch.rewards.clear();
         batch.next_forward_closed.clear();
+        batch.forward_closed.clear();
         batch.size = size;
         let len = self.len() as u32;
         for b in 0..size {
@@ -239,15 +244,18 @@ impl Replay {
 }
 
 impl Batch {
-    /// Marks the transitions whose s′ shows a contact in its newest frame, where the bumper
-    /// shield closes Forward ([`mdrl_core::fusion::shows_contact`]).
+    /// Marks the transitions whose s′, and whose s, show a contact in their newest frame, where
+    /// the bumper shield closes Forward or the gas ([`mdrl_core::fusion::shows_contact`]).
     pub fn mark_forward_closed(&mut self, stack_frames: usize, fusion: &mdrl_core::FusionConfig) {
         let per_state = stack_frames * FRAME_LEN;
-        self.next_forward_closed = self
-            .next_states
-            .chunks_exact(per_state)
-            .map(|state| mdrl_core::fusion::shows_contact(&state[..FRAME_LEN], fusion))
-            .collect();
+        let contacts = |states: &[f32]| -> Vec<bool> {
+            states
+                .chunks_exact(per_state)
+                .map(|state| mdrl_core::fusion::shows_contact(&state[..FRAME_LEN], fusion))
+                .collect()
+        };
+        self.next_forward_closed = contacts(&self.next_states);
+        self.forward_closed = contacts(&self.states);
     }
 
     /// Moves the stacked states out as tensors: `s` on `train_device` (where gradients are

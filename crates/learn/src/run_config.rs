@@ -360,12 +360,6 @@ impl RunConfig {
                  band a pressed bumper writes as 0, which without them the camera can write too",
             ));
         }
-        if self.algorithm == Algorithm::Ddpg && self.actions.bumper_shield {
-            return Err(ConfigError::new(
-                "actions.bumper_shield",
-                "closes the discrete Forward action, so it works with DQN only",
-            ));
-        }
         self.fusion.validate().map_err(|e| e.within("fusion"))
     }
 
@@ -615,8 +609,15 @@ mod tests {
             field(r#"{"actions": {"bumper_shield": true}}"#),
             "actions.bumper_shield"
         );
+        // DDPG's shield closes the gas instead of Forward.
+        assert!(
+            RunConfig::from_json(
+                r#"{"preset": "explore-ddpg", "actions": {"bumper_shield": true}}"#
+            )
+            .is_ok()
+        );
         assert_eq!(
-            field(r#"{"preset": "explore-ddpg", "actions": {"bumper_shield": true}}"#),
+            field(r#"{"preset": "ddpg", "actions": {"bumper_shield": true}}"#),
             "actions.bumper_shield"
         );
         assert!(

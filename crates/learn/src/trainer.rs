@@ -340,6 +340,10 @@ impl<B: Body> Trainer<B> {
             }
             (Agent::Ddpg(_), PolicyOutputs::Actor(clean)) => {
                 let a = ddpg::explore(clean, exploration, &mut self.rng);
+                // self.frame is the newest frame of s_t.
+                let contact = self.config.actions.bumper_shield
+                    && fusion::shows_contact(self.frame.as_bytes(), &self.config.fusion);
+                let a = ddpg::shield_gas(a, contact);
                 (Action::Continuous(a), [a.turn, a.gas])
             }
             _ => {

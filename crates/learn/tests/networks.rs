@@ -104,6 +104,7 @@ fn a_dqn_update_moves_q_toward_its_target() {
         rewards: vec![5.0; 4],
         size: 4,
         next_forward_closed: Vec::new(),
+        forward_closed: Vec::new(),
     };
     let q_taken = |agent: &DqnAgent| -> Vec<f32> {
         (0..4)
@@ -151,6 +152,7 @@ fn a_ddpg_update_changes_both_actor_and_critic() {
         rewards: vec![1.0; 4],
         size: 4,
         next_forward_closed: Vec::new(),
+        forward_closed: Vec::new(),
     };
     let (critic_loss, actor_loss) = agent.learn(&mut batch);
     assert!(critic_loss.is_finite() && actor_loss.is_finite());
@@ -198,6 +200,7 @@ fn double_dqn_values_the_online_networks_choice_with_the_target_network() {
         rewards: values(8),
         size: 8,
         next_forward_closed: Vec::new(),
+        forward_closed: Vec::new(),
     };
     for double in [false, true] {
         let config = DqnConfig {

@@ -204,6 +204,44 @@ fn the_bumper_shield_closes_forward_while_a_bumper_is_pressed() {
     assert_eq!(forwards, 0, "no Forward while a bumper is pressed");
 }
 
+/// How often a 400-step DDPG drive in `simple` gave gas right after a step that ended with a
+/// bumper pressed, and how many such steps there were.
+fn gas_after_contact(config: RunConfig) -> (usize, usize) {
+    let device = cpu_device();
+    let mut trainer = Trainer::new(config, body("simple", 4), &device).unwrap();
+    let (mut contacts, mut gassed) = (0, 0);
+    let mut pressed = false;
+    while !trainer.is_finished() {
+        let report = trainer.step(0.0).unwrap();
+        let mdrl_core::Action::Continuous(action) = report.action else {
+            panic!("a DDPG run drives continuous actions");
+        };
+        if pressed {
+            contacts += 1;
+            gassed += usize::from(action.gas > 0.0);
+        }
+        pressed = report.bumpers.contains(&true);
+    }
+    (gassed, contacts)
+}
+
+#[test]
+fn the_bumper_shield_closes_ddpgs_gas_while_a_bumper_is_pressed() {
+    let mut config = small("explore-ddpg", "simple");
+    config.steps = 400;
+    // Wide noise around an untrained actor: a drive that meets walls.
+    config.ddpg.noise_sigma = 1.0;
+    let (gassed, contacts) = gas_after_contact(config.clone());
+    assert!(
+        contacts > 10 && gassed > 0,
+        "noisy actions give gas against contacts: {gassed} of {contacts}"
+    );
+    config.actions.bumper_shield = true;
+    let (gassed, contacts) = gas_after_contact(config);
+    assert!(contacts > 10, "{contacts} steps in contact");
+    assert_eq!(gassed, 0, "no gas while a bumper is pressed");
+}
+
 /// 300 steps of uniformly random actions with the paper's action choice, for a test to turn on
 /// only the option it tests.
 fn random_drive() -> RunConfig {
