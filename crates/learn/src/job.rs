@@ -11,7 +11,7 @@ use std::path::Path;
 
 use mdrl_core::{Body, BodyError, ConfigError};
 
-use crate::checkpoint::CheckpointError;
+use crate::checkpoint::{CheckpointError, CheckpointSnapshot};
 use crate::run_dir::{RunDir, files};
 use crate::weights::{Policy, TrainingSettings, WEIGHTS_FORMAT, WeightsHeader};
 use crate::{RunConfig, StepReport, TrainError, Trainer};
@@ -220,12 +220,15 @@ impl<B: Body> Job<B> {
         write_all(&self.dir, self.files_to_save()?)
     }
 
-    /// A periodic save, off the caller's thread: the files' bytes are made here (the state of
-    /// this step), and a thread writes and syncs them, so that a loop that must keep its pace
-    /// (the robot's 5 Hz, whose watchdog stops the base after 0.6 s) does not wait for the
-    /// disk: the checkpoint of a 50,000-transition replay is about 240 MB, and issue 14 saw
-    /// the watchdog stop the base while the loop wrote and synced it. The save before it must
-    /// have finished: if it failed, that failure is returned here and this save stays due.
+    /// A periodic save, off the caller's thread: the state of this step is taken here (the
+    /// small files' bytes, and a copy of the replay), and a thread makes the checkpoint's
+    /// bytes, then writes and syncs every file, so that a loop that must keep its pace (the
+    /// robot's 5 Hz, whose watchdog stops the base after 0.6 s) waits neither for the disk nor
+    /// for the checkpoint's encoding and checksum: the checkpoint of a 50,000-transition replay
+    /// is about 240 MB, and issue 14 saw the watchdog stop the base while the loop made, wrote
+    /// and synced it. The copy of the replay costs its memory once more until it is written.
+    /// The save before must have finished: if it failed, that failure is returned here and
+    /// this save stays due.
     fn save_in_background(&self) -> Result<(), JobError> {
         self.wait_for_writer()?;
         let files = self.files_to_save()?;
@@ -251,9 +254,10 @@ impl<B: Body> Job<B> {
         }
     }
 
-    /// The files a save writes, in order, with their bytes.
-    fn files_to_save(&self) -> Result<Vec<(String, Vec<u8>)>, JobError> {
-        let mut out = vec![(files::CHECKPOINT.to_string(), self.trainer.checkpoint())];
+    /// The files a save writes, in order, with their bytes (the checkpoint's still to make).
+    fn files_to_save(&self) -> Result<SaveFiles, JobError> {
+        let checkpoint = self.trainer.checkpoint_snapshot();
+        let mut out = Vec::new();
         let policy = self.policy();
         let weights = policy.to_bytes();
         let safetensors = policy.to_safetensors().map_err(|e| JobError::Io {
@@ -265,7 +269,10 @@ impl<B: Body> Job<B> {
         }
         out.push((files::WEIGHTS.to_string(), weights));
         out.push((files::SAFETENSORS.to_string(), safetensors));
-        Ok(out)
+        Ok(SaveFiles {
+            checkpoint,
+            weights: out,
+        })
     }
 
     /// The current inference policy, with a header that says where it came from.
@@ -312,8 +319,20 @@ impl<B: Body> Job<B> {
 }
 
 /// Writes `files` into `dir` in order, each atomically.
-fn write_all(dir: &RunDir, files: Vec<(String, Vec<u8>)>) -> Result<(), JobError> {
-    for (name, bytes) in files {
+/// What one save writes: the checkpoint first, so that weights never claim more steps than a
+/// resume would restore, then the weights files.
+struct SaveFiles {
+    checkpoint: CheckpointSnapshot,
+    /// Names and bytes, in the order they are written.
+    weights: Vec<(String, Vec<u8>)>,
+}
+
+fn write_all(dir: &RunDir, save: SaveFiles) -> Result<(), JobError> {
+    let checkpoint = save.checkpoint.into_bytes();
+    dir.write(files::CHECKPOINT, &checkpoint)
+        .map_err(io(format!("writing {}", files::CHECKPOINT)))?;
+    drop(checkpoint);
+    for (name, bytes) in save.weights {
         dir.write(&name, &bytes)
             .map_err(io(format!("writing {name}")))?;
     }

@@ -540,6 +540,29 @@ fn a_checkpoint_whose_replay_does_not_fit_its_config_is_refused() {
 }
 
 #[test]
+fn a_checkpoint_snapshot_keeps_its_step_while_the_run_moves_on() {
+    // The robot's periodic save takes a snapshot on the control loop and makes its bytes on
+    // another thread while the loop drives on: those bytes must be the snapshot's step's.
+    let device = cpu_device();
+    let mut trainer = Trainer::new(small("dqn-n5", "simple"), body("simple", 6), &device).unwrap();
+    for _ in 0..70 {
+        trainer.step(0.0).unwrap();
+    }
+    let snapshot = trainer.checkpoint_snapshot();
+    let at_70 = trainer.checkpoint();
+    for _ in 0..30 {
+        trainer.step(0.0).unwrap();
+    }
+    assert_ne!(trainer.checkpoint(), at_70, "the run moved on");
+    let bytes = std::thread::spawn(move || snapshot.into_bytes())
+        .join()
+        .unwrap();
+    assert!(bytes == at_70, "the snapshot's bytes are step 70's");
+    let resumed = Trainer::resume(&bytes, body("simple", 6), &device).unwrap();
+    assert_eq!(resumed.steps(), 70);
+}
+
+#[test]
 fn a_gradient_norm_bound_holds_the_network_back() {
     // 120 steps of dqn-n8 with one update a step from step 40: unclipped, the Q values of a fixed
     // state move; with the gradient cut to a norm of 1e-9 (each weight's share far under Adam's
