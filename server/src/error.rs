@@ -5,7 +5,17 @@
 use axum::Json;
 use axum::http::StatusCode;
 use axum::response::{IntoResponse, Response};
-use serde_json::json;
+use serde::Serialize;
+
+/// The body of every error answer.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, utoipa::ToSchema)]
+#[schema(as = Error)]
+pub struct ErrorBody {
+    /// What was wrong.
+    pub error: String,
+    /// The field at fault, as a dotted path (`memory.stack_frames`), or null.
+    pub field: Option<String>,
+}
 
 /// An error answer.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -80,7 +90,10 @@ impl IntoResponse for ApiError {
     fn into_response(self) -> Response {
         (
             self.status,
-            Json(json!({ "error": self.error, "field": self.field })),
+            Json(ErrorBody {
+                error: self.error,
+                field: self.field,
+            }),
         )
             .into_response()
     }

@@ -31,7 +31,7 @@ const STOP_REQUESTED: u8 = 1;
 const SHUTTING_DOWN: u8 = 2;
 
 /// A run as the API shows it.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, utoipa::ToSchema)]
 pub struct RunSummary {
     /// The run's id.
     pub id: String,

@@ -174,13 +174,16 @@ impl RangeSensorConfig {
 
 /// Sensor fusion (paper Algorithm 1, SENSOR_FUSION; SPEC section 3).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 #[serde(default, deny_unknown_fields)]
 pub struct FusionConfig {
     /// A range reading under this many metres replaces its whole band (0.5, the camera's
     /// near limit).
+    #[cfg_attr(feature = "openapi", schema(minimum = 0.0))]
     pub threshold_m: f32,
     /// Widths in columns of the left, centre and right bands (27 | 26 | 27, decided); they
     /// must add up to 80.
+    #[cfg_attr(feature = "openapi", schema(min_items = 3, max_items = 3))]
     pub band_columns: [usize; 3],
     /// Also write a pressed bumper into its band, as a range of 0 (our extension, off in the
     /// paper's presets; docs/DECISIONS.md). A contact at the body's side blocks Forward while
@@ -195,6 +198,7 @@ pub struct FusionConfig {
     /// Rows at the top of the frame that show where the body has been instead of depth: the
     /// visit band of `crate::visit_band` (our extension, 0 = off in the paper's presets;
     /// docs/DECISIONS.md). At most [`MAX_VISIT_ROWS`].
+    #[cfg_attr(feature = "openapi", schema(minimum = 0, maximum = 15))]
     pub visit_rows: usize,
 }
 
@@ -246,32 +250,40 @@ impl FusionConfig {
 
 /// The reward of paper eq. 6 (SPEC section 5).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 #[serde(default, deny_unknown_fields)]
 pub struct RewardConfig {
     /// Range readings are divided by this many metres to scale them to [0, 1] (2.0: the paper
     /// scales [0, 200] cm to [0, 1]).
+    #[cfg_attr(feature = "openapi", schema(exclusive_minimum = 0.0))]
     pub range_scale_m: f32,
     /// Subtracted on a step whose move collided. 0 in the paper's reward.
+    #[cfg_attr(feature = "openapi", schema(minimum = 0.0))]
     pub collision_penalty: f32,
     /// A continuous action's `A_turning`: this times |turn|. 0 in the paper's reward (SPEC
     /// section 5), where turning costs a continuous policy nothing, so full gas with a steady
     /// turn, a tight circle that never collides, earns the most (docs/EARLY_RUNS.md, "Pixel
     /// DDPG"). Discrete turns cost 1 whatever this is.
+    #[cfg_attr(feature = "openapi", schema(minimum = 0.0))]
     pub continuous_turn_penalty: f32,
     /// Added on a step that enters a floor cell the body has not been in for
     /// `novelty_window_steps` steps (or never): a count-free novelty bonus the real robot can
     /// compute too, from its odometry (`crate::novelty`). 0 in the paper's reward.
+    #[cfg_attr(feature = "openapi", schema(minimum = 0.0))]
     pub novelty_bonus: f32,
     /// Side of a novelty cell, metres (0.25, the coverage grid's).
+    #[cfg_attr(feature = "openapi", schema(minimum = 0.01))]
     pub novelty_cell_m: f32,
     /// A cell last entered more than this many steps ago is novel again; 0: only cells never
     /// entered are. A window keeps the bonus alive in a run that is never reset, where the
     /// training room is soon covered once.
+    #[cfg_attr(feature = "openapi", schema(minimum = 0))]
     pub novelty_window_steps: u64,
     /// Subtracted on a step that turns the other way from the step before (Left right after
     /// Right, or Right after Left; discrete actions only). A DQN that dithers between the two
     /// turns in a corner stays there for ever (`mdrl eval --trace`, docs/RESULTS.md); the
     /// hand-written wanderer commits to a direction for a few steps. 0 in the paper's reward.
+    #[cfg_attr(feature = "openapi", schema(minimum = 0.0))]
     pub reversal_penalty: f32,
 }
 
@@ -313,21 +325,27 @@ pub const MAX_TURN_HOLD_STEPS: u32 = 32;
 
 /// How actions become velocity commands (SPEC section 1).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 #[serde(default, deny_unknown_fields)]
 pub struct ActionConfig {
     /// Speed of the discrete `Forward` action, m/s (0.25).
+    #[cfg_attr(feature = "openapi", schema(exclusive_minimum = 0.0))]
     pub forward_speed_mps: f32,
     /// Turn rate of the discrete `Left`/`Right` actions, rad/s, turning in place (1.0).
+    #[cfg_attr(feature = "openapi", schema(exclusive_minimum = 0.0))]
     pub turn_rate_radps: f32,
     /// Linear speed at continuous gas = 1, m/s (0.30).
+    #[cfg_attr(feature = "openapi", schema(exclusive_minimum = 0.0))]
     pub max_linear_mps: f32,
     /// Turn rate at continuous turn = ±1, rad/s (1.5).
+    #[cfg_attr(feature = "openapi", schema(exclusive_minimum = 0.0))]
     pub max_angular_radps: f32,
     /// A discrete turn the policy chooses is held for this many control steps before the policy
     /// chooses again (1: every step is chosen, the paper's loop). Each held step is still a
     /// transition of its own in the replay. Our extension: a DQN that dithers between Left and
     /// Right in a narrow gap stays there for ever (docs/RESULTS.md), while the hand-written
     /// wanderer, which commits to 2 to 9 steps of one turn, gets out.
+    #[cfg_attr(feature = "openapi", schema(minimum = 1, maximum = 32))]
     pub turn_hold_steps: u32,
     /// For this many control steps after a discrete turn (that step included), the opposite
     /// turn is not chosen: the policy picks the better of the same turn and Forward (and ε's
@@ -336,6 +354,7 @@ pub struct ActionConfig {
     /// development sweep `dev-hold` found a held turn carried a policy past the headings where
     /// Forward was best, to where turning back looked best, and so on for ever
     /// (docs/DECISIONS.md).
+    #[cfg_attr(feature = "openapi", schema(minimum = 1, maximum = 32))]
     pub turn_commit_steps: u32,
     /// Forward is closed while the newest fused frame shows a contact: a band that a pressed
     /// bumper wrote as 0 ([`crate::fusion::shows_contact`]). A pressed bumper means something
@@ -392,13 +411,16 @@ impl ActionConfig {
 
 /// Short- and long-term memory sizes (paper section 2.5; SPEC sections 4 and 6).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 #[serde(default, deny_unknown_fields)]
 pub struct MemoryConfig {
     /// n, the fused frames stacked into one state, newest first (8, the paper's choice; 1 to
     /// 16).
+    #[cfg_attr(feature = "openapi", schema(minimum = 1, maximum = 16))]
     pub stack_frames: usize,
     /// Transitions kept in the replay memory (50,000 for discrete actions, 20,000 for
     /// continuous).
+    #[cfg_attr(feature = "openapi", schema(minimum = 2, maximum = 1000000))]
     pub replay_capacity: usize,
 }
 

@@ -18,22 +18,30 @@ use crate::soft_update::soft_update;
 
 /// DDPG hyperparameters; defaults from SPEC section 8.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 #[serde(default, deny_unknown_fields)]
 pub struct DdpgConfig {
     /// Adam learning rate of the actor (1e-4, the DDPG paper).
+    #[cfg_attr(feature = "openapi", schema(exclusive_minimum = 0.0))]
     pub actor_learning_rate: f64,
     /// Adam learning rate of the critic (1e-3).
+    #[cfg_attr(feature = "openapi", schema(exclusive_minimum = 0.0))]
     pub critic_learning_rate: f64,
     /// Discount γ (0.99).
+    #[cfg_attr(feature = "openapi", schema(minimum = 0.0, exclusive_maximum = 1.0))]
     pub gamma: f32,
     /// Transitions per update (64).
+    #[cfg_attr(feature = "openapi", schema(minimum = 1, maximum = 4096))]
     pub batch_size: usize,
     /// Soft target update rate τ (0.005).
+    #[cfg_attr(feature = "openapi", schema(minimum = 0.0, maximum = 1.0))]
     pub tau: f32,
     /// σ of the Gaussian exploration noise added to each action component (0.2, the paper).
+    #[cfg_attr(feature = "openapi", schema(minimum = 0.0))]
     pub noise_sigma: f32,
     /// Clip the critic's and the actor's gradients each to this global L2 norm
     /// (`crate::grad_clip`). 0, the default and every preset's, leaves them unclipped.
+    #[cfg_attr(feature = "openapi", schema(minimum = 0.0))]
     pub max_grad_norm: f32,
 }
 

@@ -17,6 +17,7 @@ use crate::soft_update::soft_update;
 
 /// The TD loss.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 #[serde(rename_all = "snake_case")]
 pub enum TdLoss {
     /// Mean squared TD error, as in the paper (Algorithm 1, line 39).
@@ -27,21 +28,29 @@ pub enum TdLoss {
 
 /// DQN hyperparameters; defaults from SPEC section 8.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 #[serde(default, deny_unknown_fields)]
 pub struct DqnConfig {
     /// Adam learning rate (1e-3, the paper).
+    #[cfg_attr(feature = "openapi", schema(exclusive_minimum = 0.0))]
     pub learning_rate: f64,
     /// Discount γ (0.99).
+    #[cfg_attr(feature = "openapi", schema(minimum = 0.0, exclusive_maximum = 1.0))]
     pub gamma: f32,
     /// Transitions per update (32).
+    #[cfg_attr(feature = "openapi", schema(minimum = 1, maximum = 4096))]
     pub batch_size: usize,
     /// Soft target update rate τ (0.005).
+    #[cfg_attr(feature = "openapi", schema(minimum = 0.0, maximum = 1.0))]
     pub tau: f32,
     /// ε at the first step (1.0).
+    #[cfg_attr(feature = "openapi", schema(minimum = 0.0, maximum = 1.0))]
     pub epsilon_start: f32,
     /// ε after annealing (0.1).
+    #[cfg_attr(feature = "openapi", schema(minimum = 0.0, maximum = 1.0))]
     pub epsilon_end: f32,
     /// Steps over which ε falls linearly from start to end (50,000).
+    #[cfg_attr(feature = "openapi", schema(minimum = 0))]
     pub epsilon_anneal_steps: u64,
     /// The TD loss (mse, as in the paper, or huber).
     pub loss: TdLoss,
@@ -52,6 +61,7 @@ pub struct DqnConfig {
     pub double: bool,
     /// Clip each update's gradient to this global L2 norm (`crate::grad_clip`; SB3's DQN
     /// uses 10). 0, the default and every preset's, leaves it unclipped.
+    #[cfg_attr(feature = "openapi", schema(minimum = 0.0))]
     pub max_grad_norm: f32,
 }
 

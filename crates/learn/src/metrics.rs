@@ -50,6 +50,7 @@ pub mod names {
 
 /// One line of `metrics.jsonl`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 pub struct MetricRecord {
     /// See [`names::STEP`].
     pub step: u64,

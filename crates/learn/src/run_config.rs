@@ -16,6 +16,7 @@ pub const MAX_BATCH_BYTES: u64 = 256_000_000;
 
 /// Which agent learns.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 #[serde(rename_all = "snake_case")]
 pub enum Algorithm {
     /// Discrete actions (Left, Right, Forward) with a deep Q-network.
@@ -26,6 +27,7 @@ pub enum Algorithm {
 
 /// Where the tensors live.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 #[serde(rename_all = "snake_case")]
 pub enum BackendKind {
     /// burn's pure-Rust CPU backend (the fastest CPU backend here; see docs/DECISIONS.md), with
@@ -94,32 +96,54 @@ impl BackendKind {
     }
 }
 
+/// The `preset` field's schema: a string, one of [`PRESETS`] (its enum, which a literal in an
+/// attribute could not follow).
+#[cfg(feature = "openapi")]
+pub fn preset_schema() -> utoipa::openapi::Object {
+    utoipa::openapi::ObjectBuilder::new()
+        .schema_type(utoipa::openapi::schema::Type::String)
+        .enum_values(Some(PRESETS.iter().copied()))
+        .description(Some(
+            "The preset this config started from, for people reading a run list (`dqn-n8`)",
+        ))
+        .build()
+}
+
 /// Everything a training run needs.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[cfg_attr(feature = "openapi", derive(utoipa::ToSchema))]
 #[serde(default, deny_unknown_fields)]
 pub struct RunConfig {
     /// The preset this config started from, for people reading a run list (`dqn-n8`).
+    #[cfg_attr(feature = "openapi", schema(schema_with = crate::run_config::preset_schema))]
     pub preset: String,
     /// The agent.
     pub algorithm: Algorithm,
     /// The world trained in: a shipped world's name or a world file.
+    #[cfg_attr(feature = "openapi", schema(min_length = 1))]
     pub world: String,
     /// Seed of network initialisation, exploration, replay sampling and sensor noise.
+    #[cfg_attr(feature = "openapi", schema(minimum = 0))]
     pub seed: u64,
     /// Steps to train for (100,000 discrete and 20,000 continuous in the paper).
+    #[cfg_attr(feature = "openapi", schema(minimum = 1))]
     pub steps: u64,
     /// Where the tensors live.
     pub backend: BackendKind,
     /// Short-term memory n and the replay capacity (50,000 discrete, 20,000 continuous).
     pub memory: MemoryConfig,
     /// Steps of acting before the first update (1,000).
+    #[cfg_attr(feature = "openapi", schema(minimum = 0))]
     pub learning_starts: u64,
     /// One update every this many steps (1, as in the paper).
+    #[cfg_attr(feature = "openapi", schema(minimum = 1))]
     pub train_every: u64,
     /// Steps per metrics record: the reward window of the paper's figures (500 for DQN, 100
     /// for DDPG).
+    #[cfg_attr(feature = "openapi", schema(minimum = 1))]
     pub metrics_window: u64,
     /// Steps between checkpoints (5,000).
+    #[cfg_attr(feature = "openapi", schema(minimum = 1))]
     pub checkpoint_every: u64,
     /// Also keep the inference weights of every checkpoint, as `weights/step-NNNNNNN.mdrl` in
     /// the run directory (off). A study can then evaluate the policy at each point of training

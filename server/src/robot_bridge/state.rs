@@ -3,7 +3,7 @@
 use serde::Serialize;
 
 /// Where the robot stands.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, utoipa::ToSchema)]
 #[serde(rename_all = "lowercase")]
 pub enum BridgeStatus {
     /// No robot (yet).
@@ -21,7 +21,7 @@ pub enum BridgeStatus {
 }
 
 /// A pose in the odometry frame (where the robot started).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, utoipa::ToSchema)]
 pub struct PoseView {
     /// Metres forward of the start.
     pub x: f32,
@@ -32,7 +32,7 @@ pub struct PoseView {
 }
 
 /// The three bumpers.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, utoipa::ToSchema)]
 pub struct BumpersView {
     /// Left bumper pressed.
     pub left: bool,
@@ -43,7 +43,7 @@ pub struct BumpersView {
 }
 
 /// The links the robot was connected through.
-#[derive(Debug, Clone, PartialEq, Eq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, utoipa::ToSchema)]
 pub struct PortsView {
     /// The Kobuki's serial port.
     pub kobuki: String,
@@ -54,7 +54,7 @@ pub struct PortsView {
 }
 
 /// What `GET /api/robot` answers and `state` events carry.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, utoipa::ToSchema)]
 pub struct RobotState {
     /// Whether a control loop holds the ports now.
     pub connected: bool,
@@ -71,6 +71,7 @@ pub struct RobotState {
     /// Battery voltage.
     pub battery_v: Option<f32>,
     /// `charged`, `charging` or `discharging`.
+    #[schema(value_type = Option<String>)]
     pub charger: Option<&'static str>,
     /// The BaseControl on the wire now: speed, mm/s.
     pub speed_mm_s: i16,

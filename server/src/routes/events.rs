@@ -26,6 +26,13 @@ fn ends_stream(event: &RunEvent) -> bool {
 }
 
 /// The event stream.
+#[utoipa::path(get, path = "/api/runs/{id}/events", tag = "runs",
+    summary = "Server-Sent Events: `status` first and at every change, `progress` at a bounded rate, `lagged` when a slow client missed some. Ends after a status that ends training.",
+    params(crate::routes::runs::RunId),
+    responses(
+        (status = 200, description = "An event stream", content_type = "text/event-stream", body = String),
+        (status = 400, description = "The id is not a valid id", body = crate::error::ErrorBody),
+        (status = 404, description = "No run with that id", body = crate::error::ErrorBody)))]
 pub async fn stream(
     State(state): State<AppState>,
     Path(id): Path<String>,

@@ -57,6 +57,17 @@ fn parse_query(query: Option<&str>) -> ApiResult<(u64, Format)> {
 }
 
 /// The records at or after step `from`.
+#[utoipa::path(get, path = "/api/runs/{id}/metrics", tag = "runs",
+    summary = "The run's metric series, one record per window, with the stable metric names",
+    params(crate::routes::runs::RunId,
+        ("from" = Option<u64>, Query, minimum = 0, description = "Only records at or after this step"),
+        ("format" = Option<String>, Query, description = "json (the default) or csv")),
+    responses(
+        (status = 200, description = "The records", content(
+            (Vec<MetricRecord> = "application/json"),
+            (String = "text/csv"))),
+        (status = 400, description = "A bad id, `from` or `format`, or an unknown query parameter", body = crate::error::ErrorBody),
+        (status = 404, description = "No run with that id", body = crate::error::ErrorBody)))]
 pub async fn get(
     State(state): State<AppState>,
     Path(id): Path<String>,

@@ -12,19 +12,24 @@ use crate::run_status::RunStatus;
 use crate::state::AppState;
 
 /// One loadable model.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, utoipa::ToSchema)]
 pub struct Model {
     /// Its name: the file stem of a shipped model, or the run id.
     pub name: String,
     /// `shipped` or `run`.
+    #[schema(value_type = String)]
     pub source: &'static str,
     /// Where to GET its weights.
     pub url: String,
     /// The weights' header (algorithm, n, steps trained, world, seed, preset).
+    #[schema(value_type = Object)]
     pub header: WeightsHeader,
 }
 
 /// Shipped models, then finished runs.
+#[utoipa::path(get, path = "/api/models", tag = "models",
+    summary = "Models the viewer can load: shipped weights and finished runs",
+    responses((status = 200, description = "Name, source, URL and weights header of each", body = Vec<Model>)))]
 pub async fn list(State(state): State<AppState>) -> ApiResult<Json<Vec<Model>>> {
     let runs = state.runner.list();
     let store = state.runner.store().clone();

@@ -25,6 +25,9 @@ use crate::state::AppState;
 pub const DEFAULT_DEPTH_SIZE: &str = "640x480";
 
 /// The robot's state now.
+#[utoipa::path(get, path = "/api/robot", tag = "robot",
+    summary = "The robot's state: connected or not, status, step, odometry pose, IR ranges, bumpers, battery, the command on the wire, the weights driving it",
+    responses((status = 200, description = "The state", body = RobotState)))]
 pub async fn get(State(state): State<AppState>) -> Json<RobotState> {
     Json(state.robot.state())
 }
@@ -36,6 +39,9 @@ fn sse(event: &RobotEvent) -> Event {
 /// Server-Sent Events: `state` first and then at a bounded rate while driving, `status` at
 /// every change, `policy` at a switch, `lagged` when a slow client missed some. Lives across
 /// connections; ends when the server shuts down.
+#[utoipa::path(get, path = "/api/robot/events", tag = "robot",
+    summary = "Server-Sent Events of the robot: `state` first and then at most 10 a second while it drives, `status` at every change (disconnected, connecting, driving, paused, stopped, failed), `policy` when other weights take over, `lagged` when a slow client missed some. Lives across connections; ends when the server shuts down.",
+    responses((status = 200, description = "An event stream", content_type = "text/event-stream", body = String)))]
 pub async fn events(
     State(state): State<AppState>,
 ) -> Sse<impl Stream<Item = Result<Event, Infallible>>> {
@@ -46,7 +52,7 @@ pub async fn events(
 }
 
 /// A connect request as sent; every field is checked by [`ConnectRequest::plan`].
-#[derive(Debug, Default, Deserialize)]
+#[derive(Debug, Default, Deserialize, utoipa::ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct ConnectRequest {
     /// The Kobuki's serial port.
@@ -136,6 +142,20 @@ impl ConnectRequest {
 }
 
 /// Connects to the robot and starts driving it; 409 when one is connected.
+#[utoipa::path(post, path = "/api/robot/connect", tag = "robot",
+    summary = "Connect the robot (two serial ports and a depth source) and drive it with the weights of a finished run or a shipped model. Driving route: from off the loopback interface it needs `Authorization: Bearer TOKEN` (mdrl serve --token).",
+    security((), ("token" = [])),
+    request_body(content = ConnectRequest, content_type = "application/json"),
+    responses(
+        (status = 200, description = "Connected and driving", body = RobotState),
+        (status = 400, description = "A missing or bad field, or a port or depth source that cannot be opened; `field` names it", body = crate::error::ErrorBody),
+        (status = 403, description = "A driving route, from off the loopback interface without the server's token", body = crate::error::ErrorBody),
+        (status = 404, description = "No finished run or shipped model by that name (field `weights`)", body = crate::error::ErrorBody),
+        (status = 409, description = "A robot is connected already", body = crate::error::ErrorBody),
+        (status = 413, description = "The body is over 64 KiB", body = crate::error::ErrorBody),
+        (status = 415, description = "The body is not application/json", body = crate::error::ErrorBody),
+        (status = 503, description = "The server is shutting down", body = crate::error::ErrorBody),
+        (status = 504, description = "A board was opened but never reported; `field` names it", body = crate::error::ErrorBody)))]
 pub async fn connect(
     _operator: Operator,
     State(state): State<AppState>,
@@ -150,13 +170,26 @@ pub async fn connect(
     Ok(Json(connected))
 }
 
-#[derive(Debug, Deserialize)]
+/// A policy switch request.
+#[derive(Debug, Deserialize, utoipa::ToSchema)]
 #[serde(deny_unknown_fields)]
-struct PolicyRequest {
-    weights: Option<String>,
+pub struct PolicyRequest {
+    /// A finished run's id or a shipped model's name (same algorithm and n).
+    pub weights: Option<String>,
 }
 
 /// Lets other weights (a finished run or a shipped model) drive the connected robot.
+#[utoipa::path(post, path = "/api/robot/policy", tag = "robot",
+    summary = "Let other weights (a finished run or a shipped model, same algorithm and n) drive the connected robot from its next step. Driving route.",
+    security((), ("token" = [])),
+    request_body(content = PolicyRequest, content_type = "application/json"),
+    responses(
+        (status = 200, description = "The new weights drive it", body = RobotState),
+        (status = 400, description = "A bad name, or weights of another algorithm or n (field `weights`)", body = crate::error::ErrorBody),
+        (status = 403, description = "A driving route, from off the loopback interface without the server's token", body = crate::error::ErrorBody),
+        (status = 404, description = "No finished run or shipped model by that name", body = crate::error::ErrorBody),
+        (status = 409, description = "No robot is connected", body = crate::error::ErrorBody),
+        (status = 415, description = "The body is not application/json", body = crate::error::ErrorBody)))]
 pub async fn policy(
     _operator: Operator,
     State(state): State<AppState>,
@@ -179,6 +212,13 @@ pub async fn policy(
 }
 
 /// Speed 0, a checkpoint, and the ports let go; 409 when no robot is connected.
+#[utoipa::path(post, path = "/api/robot/stop", tag = "robot",
+    summary = "Speed 0 at once, then the run on the robot checkpoints and the ports are let go. Driving route.",
+    security((), ("token" = [])),
+    responses(
+        (status = 200, description = "Stopped", body = RobotState),
+        (status = 403, description = "A driving route, from off the loopback interface without the server's token", body = crate::error::ErrorBody),
+        (status = 409, description = "No robot is connected", body = crate::error::ErrorBody)))]
 pub async fn stop(
     _operator: Operator,
     State(state): State<AppState>,

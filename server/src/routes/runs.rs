@@ -9,19 +9,46 @@ use mdrl_learn::RunConfig;
 use mdrl_sim::shipped;
 
 use crate::auth::Operator;
-use crate::error::{ApiError, ApiResult};
+use crate::error::{ApiError, ApiResult, ErrorBody};
 use crate::json_body::JsonText;
 use crate::names::checked;
 use crate::runner::RunSummary;
 use crate::state::AppState;
 
+/// The `{id}` of the run routes.
+#[derive(utoipa::IntoParams)]
+#[into_params(parameter_in = Path)]
+#[allow(dead_code)] // read by the OpenAPI document only: handlers take the id as a string
+pub struct RunId {
+    /// A run id: letters, digits, '_', '-', '.', starting with a letter or digit.
+    #[param(pattern = "^[A-Za-z0-9][A-Za-z0-9_.-]{0,99}$")]
+    id: String,
+}
+
 /// Every run with its status, step, last metrics and config.
+#[utoipa::path(get, path = "/api/runs", tag = "runs",
+    summary = "Every run with its status, step, last metrics and config",
+    responses((status = 200, description = "The runs", body = Vec<RunSummary>)))]
 pub async fn list(State(state): State<AppState>) -> Json<Vec<RunSummary>> {
     Json(state.runner.list())
 }
 
 /// Starts a run from a run config: the preset it names (`dqn-n8` if none) with the given
 /// fields over it. `201 Created` with the run and its `Location`.
+#[utoipa::path(post, path = "/api/runs", tag = "runs",
+    summary = "Start a run from a run config: the preset it names (dqn-n8 if none) with the given fields over it",
+    security((), ("token" = [])),
+    request_body(content = RunConfig, content_type = "application/json"),
+    responses(
+        (status = 201, description = "Created and queued", body = RunSummary,
+            headers(("Location" = String, description = "/api/runs/{id}"))),
+        (status = 400, description = "Malformed JSON, a wrong type, an unknown or out-of-range field, an unknown world; `field` names it", body = ErrorBody),
+        (status = 403, description = "A route that changes something, from off the loopback interface without the server's token", body = ErrorBody),
+        (status = 413, description = "The body is over 64 KiB", body = ErrorBody),
+        (status = 415, description = "The body is not application/json", body = ErrorBody),
+        (status = 422, description = "With `mdrl serve --executor slurm`: Slurm did not take the job; `error` gives sbatch's reason, `field` is `executor`, and no run is kept", body = ErrorBody),
+        (status = 429, description = "64 runs wait in the queue already, the most it takes", body = ErrorBody),
+        (status = 503, description = "The server is shutting down", body = ErrorBody)))]
 pub async fn create(
     _operator: Operator,
     State(state): State<AppState>,
@@ -57,6 +84,11 @@ pub async fn create(
 }
 
 /// One run.
+#[utoipa::path(get, path = "/api/runs/{id}", tag = "runs", summary = "One run", params(RunId),
+    responses(
+        (status = 200, description = "The run", body = RunSummary),
+        (status = 400, description = "The id is not a valid id", body = ErrorBody),
+        (status = 404, description = "No run with that id", body = ErrorBody)))]
 pub async fn get(
     State(state): State<AppState>,
     Path(id): Path<String>,
@@ -66,6 +98,16 @@ pub async fn get(
 
 /// Stops a running run with a checkpoint (`202`: the run reports `stopped` once saved) or
 /// takes a queued one off the queue (`200`).
+#[utoipa::path(post, path = "/api/runs/{id}/stop", tag = "runs",
+    summary = "Stop a run: a running run checkpoints, then reports `stopped`; a queued run leaves the queue",
+    params(RunId), security((), ("token" = [])),
+    responses(
+        (status = 200, description = "Stopped (it was queued)", body = RunSummary),
+        (status = 202, description = "Stopping (it checkpoints first)", body = RunSummary),
+        (status = 400, description = "The id is not a valid id", body = ErrorBody),
+        (status = 403, description = "A route that changes something, from off the loopback interface without the server's token", body = ErrorBody),
+        (status = 404, description = "No run with that id", body = ErrorBody),
+        (status = 409, description = "The run's status does not allow it", body = ErrorBody)))]
 pub async fn stop(
     _operator: Operator,
     State(state): State<AppState>,
@@ -86,6 +128,18 @@ pub async fn stop(
 }
 
 /// Queues a stopped, failed or interrupted run to continue from its last checkpoint.
+#[utoipa::path(post, path = "/api/runs/{id}/resume", tag = "runs",
+    summary = "Queue a stopped, failed or interrupted run to continue from its last checkpoint",
+    params(RunId), security((), ("token" = [])),
+    responses(
+        (status = 200, description = "Queued", body = RunSummary),
+        (status = 400, description = "The id is not a valid id", body = ErrorBody),
+        (status = 403, description = "A route that changes something, from off the loopback interface without the server's token", body = ErrorBody),
+        (status = 404, description = "No run with that id", body = ErrorBody),
+        (status = 409, description = "The run's status does not allow it", body = ErrorBody),
+        (status = 422, description = "With `--executor slurm`: Slurm did not take the job (sbatch's reason in `error`); the run keeps its status", body = ErrorBody),
+        (status = 429, description = "The queue is full", body = ErrorBody),
+        (status = 503, description = "The server is shutting down", body = ErrorBody)))]
 pub async fn resume(
     _operator: Operator,
     State(state): State<AppState>,
@@ -100,6 +154,15 @@ pub async fn resume(
 }
 
 /// Deletes a run that is neither running nor queued. `204`.
+#[utoipa::path(delete, path = "/api/runs/{id}", tag = "runs",
+    summary = "Delete a run that is neither running nor queued, with all its files",
+    params(RunId), security((), ("token" = [])),
+    responses(
+        (status = 204, description = "Deleted"),
+        (status = 400, description = "The id is not a valid id", body = ErrorBody),
+        (status = 403, description = "A route that changes something, from off the loopback interface without the server's token", body = ErrorBody),
+        (status = 404, description = "No run with that id", body = ErrorBody),
+        (status = 409, description = "The run's status does not allow it", body = ErrorBody)))]
 pub async fn delete(
     _operator: Operator,
     State(state): State<AppState>,

@@ -10,6 +10,13 @@ use crate::names::checked;
 use crate::state::AppState;
 
 /// The weights file's bytes.
+#[utoipa::path(get, path = "/api/runs/{id}/weights", tag = "runs",
+    summary = "The run's latest inference weights (weights.mdrl), the format the browser and the robot load",
+    params(crate::routes::runs::RunId),
+    responses(
+        (status = 200, description = "The weights file", content_type = "application/octet-stream", body = Vec<u8>),
+        (status = 400, description = "The id is not a valid id", body = crate::error::ErrorBody),
+        (status = 404, description = "No such run, or no checkpoint yet", body = crate::error::ErrorBody)))]
 pub async fn get(State(state): State<AppState>, Path(id): Path<String>) -> ApiResult<Response> {
     let id = checked("id", &id)?.to_string();
     state.runner.get(&id)?;

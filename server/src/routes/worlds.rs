@@ -27,6 +27,8 @@ pub fn shipped_world(name: &str) -> ApiResult<World> {
 }
 
 /// Every shipped world: name, description, floor size and shape count.
+#[utoipa::path(get, path = "/api/worlds", tag = "worlds", summary = "The shipped worlds",
+    responses((status = 200, description = "Name, description, floor size and shape count of each", body = Vec<Object>)))]
 pub async fn list() -> ApiResult<Json<Value>> {
     let mut worlds = Vec::new();
     for name in shipped::names() {
@@ -42,6 +44,13 @@ pub async fn list() -> ApiResult<Json<Value>> {
 }
 
 /// One world in full: floor, start pose and every shape.
+#[utoipa::path(get, path = "/api/worlds/{name}", tag = "worlds",
+    summary = "One shipped world with its full geometry (floor, start pose, shapes)",
+    params(("name" = String, Path, description = "A shipped world's name (GET /api/worlds)")),
+    responses(
+        (status = 200, description = "The world, in the format of worlds/README.md", body = Object),
+        (status = 400, description = "Not a valid world name", body = crate::error::ErrorBody),
+        (status = 404, description = "No shipped world by that name", body = crate::error::ErrorBody)))]
 pub async fn get(Path(name): Path<String>) -> ApiResult<Json<World>> {
     Ok(Json(shipped_world(&name)?))
 }
