@@ -67,20 +67,7 @@ fn main() {
     drop(snapshot);
 
     others.sort_by(f64::total_cmp);
-    println!(
-        "cpu: {}",
-        std::fs::read_to_string("/proc/cpuinfo")
-            .ok()
-            .and_then(
-                |s| s.lines().find(|l| l.starts_with("model name")).map(|l| l
-                    .split(':')
-                    .nth(1)
-                    .unwrap_or("")
-                    .trim()
-                    .to_string())
-            )
-            .unwrap_or_else(|| "unknown".into())
-    );
+    println!("{}", mdrl_learn::machine::describe());
     println!(
         "replay capacity {capacity}, n = 8, {steps} steps, checkpoint of the full replay {:.1} MB",
         bytes.len() as f64 / 1e6

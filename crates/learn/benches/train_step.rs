@@ -156,6 +156,7 @@ fn main() {
         .and_then(|s| s.parse().ok())
         .unwrap_or(30);
     let threads = std::env::var("RAYON_NUM_THREADS").unwrap_or_else(|_| "default".into());
+    println!("{}", mdrl_learn::machine::describe());
     println!("RAYON_NUM_THREADS={threads}, {steps} timed steps each");
     let mut rng = Rng::new(1);
     let n = 8;

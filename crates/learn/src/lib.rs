@@ -17,6 +17,8 @@ pub mod grad_clip;
 pub mod init;
 #[cfg(feature = "fs")]
 pub mod job;
+#[cfg(not(target_arch = "wasm32"))]
+pub mod machine;
 pub mod metrics;
 pub mod networks;
 pub mod replay;
