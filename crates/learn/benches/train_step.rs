@@ -186,6 +186,16 @@ fn main() {
             dqn.learn(&mut batch);
         });
         ours.push((kind.name().into(), "DQN train step (batch 32, n = 8)", ms));
+        if kind == BackendKind::Flex {
+            // flex's default is two half-batch passes at once (data_parallel); the one pass
+            // over the whole batch, with flex's per-operation threads, for comparison.
+            dqn.set_split(false);
+            time("  the same as one pass (no halves)", steps, || {
+                dqn_memory.sample(&mut rng, 32, &mut batch);
+                dqn.learn(&mut batch);
+            });
+            dqn.set_split(true);
+        }
         let online = dqn.online().valid();
         let mut target = dqn.target().clone();
         time("  of which: soft target update (DQN)", steps, || {
@@ -203,6 +213,14 @@ fn main() {
             ddpg.learn(&mut batch);
         });
         ours.push((kind.name().into(), "DDPG train step (batch 64, n = 1)", ms));
+        if kind == BackendKind::Flex {
+            ddpg.set_split(false);
+            time("  the same as one pass (no halves)", steps, || {
+                ddpg_memory.sample(&mut rng, 64, &mut batch);
+                ddpg.learn(&mut batch);
+            });
+            ddpg.set_split(true);
+        }
         let state = vec![0.5f32; FRAME_LEN];
         time("DDPG act (batch 1, n = 1)", steps * 10, || {
             std::hint::black_box(ddpg.policy(&state));

@@ -5,6 +5,8 @@
 
 use burn::nn::loss::{MseLoss, Reduction};
 use burn::optim::{GradientsParams, ModuleOptimizer};
+use std::ops::Range;
+
 use burn::prelude::*;
 use mdrl_core::{ConfigError, ContinuousAction, Rng};
 use serde::{Deserialize, Serialize};
@@ -104,6 +106,8 @@ pub struct DdpgAgent {
     critic_target: Critic,
     actor_optimizer: ModuleOptimizer,
     critic_optimizer: ModuleOptimizer,
+    /// One pass or two halves at once per update ([`crate::data_parallel`]).
+    halves: crate::data_parallel::Halves,
 }
 
 impl DdpgAgent {
@@ -139,6 +143,7 @@ impl DdpgAgent {
             train_device,
             actor_optimizer: crate::fused_adam::adam(),
             critic_optimizer: crate::fused_adam::adam(),
+            halves: crate::data_parallel::Halves::for_device(device),
         }
     }
 
@@ -164,34 +169,77 @@ impl DdpgAgent {
         (explore(clean, sigma, rng), clean)
     }
 
-    /// One update of critic and actor on `batch`; returns (critic loss, actor loss).
+    /// One update of critic and actor on `batch`; returns (critic loss, actor loss). On flex each
+    /// of the two takes its gradient from the batch's two halves at once, one per core, and its
+    /// step applies their sum ([`crate::data_parallel`]).
     pub fn learn(&mut self, batch: &mut Batch) -> (f32, f32) {
+        use crate::data_parallel::{fresh_leaves, weighted_sum};
         let size = batch.size;
         let (states, next_states) =
-            batch.take_states(self.stack_frames, &self.train_device, &self.device);
+            batch.take_states(self.stack_frames, &self.device, &self.device);
         let actions: Vec<f32> = batch.actions.iter().flat_map(|a| *a).collect();
-        let actions =
-            Tensor::<2>::from_data(TensorData::new(actions, [size, 2]), &self.train_device);
+        let actions = Tensor::<2>::from_data(TensorData::new(actions, [size, 2]), &self.device);
         let rewards = Tensor::<2>::from_data(
             TensorData::new(batch.rewards.clone(), [size, 1]),
             &self.device,
         );
+        let parts = self.halves.parts(size);
+        let split = parts.len() > 1;
+        let rows_of =
+            |t: &Tensor<2>, rows: &Range<usize>| t.clone().narrow(0, rows.start, rows.len());
+        let states_of =
+            |t: &Tensor<4>, rows: &Range<usize>| t.clone().narrow(0, rows.start, rows.len());
+        let closed_of = |closed: &'_ [bool], rows: &Range<usize>| -> Vec<bool> {
+            if closed.is_empty() {
+                Vec::new()
+            } else {
+                closed[rows.clone()].to_vec()
+            }
+        };
+        let weight = |rows: &Range<usize>| rows.len() as f32 / size as f32;
 
         // Critic: y = r + γ Q′(s′, μ′(s′)) (paper eq. 3), minimise (Q(s, a) − y)² (eq. 2).
         // Where the bumper shield closes the gas in s′, μ′(s′) is driven with gas 0.
-        let next_actions = shielded(
-            self.actor_target.forward(next_states.clone()),
-            &batch.next_forward_closed,
+        let (critic, actor_target, critic_target) =
+            (&self.critic, &self.actor_target, &self.critic_target);
+        let gamma = self.config.gamma;
+        let critic_parts = self.halves.run(parts.len(), |k| {
+            let rows = &parts[k];
+            let critic = if split {
+                fresh_leaves(critic)
+            } else {
+                critic.clone()
+            };
+            let next_states = states_of(&next_states, rows);
+            let next_actions = shielded(
+                actor_target.forward(next_states.clone()),
+                &closed_of(&batch.next_forward_closed, rows),
+            );
+            let next_q = critic_target.forward(next_states, next_actions);
+            let targets = (rows_of(&rewards, rows) + next_q.mul_scalar(gamma)).autodiff();
+            let loss = MseLoss::new().forward(
+                critic.forward(
+                    states_of(&states, rows).autodiff(),
+                    rows_of(&actions, rows).autodiff(),
+                ),
+                targets,
+                Reduction::Mean,
+            );
+            let value = loss.clone().into_scalar::<f32>();
+            (
+                weight(rows),
+                value,
+                GradientsParams::from_grads(loss.backward(), &critic),
+            )
+        });
+        let critic_loss_value = critic_parts.iter().map(|(w, value, _)| w * value).sum();
+        let mut grads = weighted_sum(
+            &self.critic,
+            critic_parts
+                .into_iter()
+                .map(|(w, _, grads)| (w, grads))
+                .collect(),
         );
-        let next_q = self.critic_target.forward(next_states, next_actions);
-        let targets = (rewards + next_q.mul_scalar(self.config.gamma)).autodiff();
-        let critic_loss = MseLoss::new().forward(
-            self.critic.forward(states.clone(), actions),
-            targets,
-            Reduction::Mean,
-        );
-        let critic_loss_value = critic_loss.clone().into_scalar::<f32>();
-        let mut grads = GradientsParams::from_grads(critic_loss.backward(), &self.critic);
         clip_by_global_norm(&self.critic, &mut grads, self.config.max_grad_norm);
         self.critic = self.critic_optimizer.step(
             self.config.critic_learning_rate,
@@ -204,10 +252,35 @@ impl DdpgAgent {
         // Where the shield closes the gas in s, the critic scores the action as driven, gas 0, and
         // no gradient reaches the gas there.
         let critic = self.critic.valid();
-        let actions = shielded(self.actor.forward(states.clone()), &batch.forward_closed);
-        let actor_loss = critic.forward(states, actions).mean().neg();
-        let actor_loss_value = actor_loss.clone().into_scalar::<f32>();
-        let mut grads = GradientsParams::from_grads(actor_loss.backward(), &self.actor);
+        let actor = &self.actor;
+        let actor_parts = self.halves.run(parts.len(), |k| {
+            let rows = &parts[k];
+            let actor = if split {
+                fresh_leaves(actor)
+            } else {
+                actor.clone()
+            };
+            let states = states_of(&states, rows).autodiff();
+            let actions = shielded(
+                actor.forward(states.clone()),
+                &closed_of(&batch.forward_closed, rows),
+            );
+            let loss = critic.forward(states, actions).mean().neg();
+            let value = loss.clone().into_scalar::<f32>();
+            (
+                weight(rows),
+                value,
+                GradientsParams::from_grads(loss.backward(), &actor),
+            )
+        });
+        let actor_loss_value = actor_parts.iter().map(|(w, value, _)| w * value).sum();
+        let mut grads = weighted_sum(
+            &self.actor,
+            actor_parts
+                .into_iter()
+                .map(|(w, _, grads)| (w, grads))
+                .collect(),
+        );
         clip_by_global_norm(&self.actor, &mut grads, self.config.max_grad_norm);
         self.actor =
             self.actor_optimizer
@@ -220,6 +293,12 @@ impl DdpgAgent {
         );
         self.critic_target = soft_update(self.critic_target.clone(), &critic, self.config.tau);
         (critic_loss_value, actor_loss_value)
+    }
+
+    /// Runs the updates in one pass over the whole batch (`false`) or as two halves at once
+    /// (`true`, flex's default): for comparing the two (tests, the bench).
+    pub fn set_split(&mut self, split: bool) {
+        self.halves = crate::data_parallel::Halves::new(split);
     }
 
     /// The actor, as trained.

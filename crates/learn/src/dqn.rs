@@ -165,6 +165,8 @@ pub struct DqnAgent {
     online: DqnNet,
     target: DqnNet,
     optimizer: ModuleOptimizer,
+    /// One pass or two halves at once per update ([`crate::data_parallel`]).
+    halves: crate::data_parallel::Halves,
 }
 
 impl DqnAgent {
@@ -191,6 +193,7 @@ impl DqnAgent {
             online,
             target,
             optimizer: crate::fused_adam::adam(),
+            halves: crate::data_parallel::Halves::for_device(device),
         }
     }
 
@@ -210,51 +213,88 @@ impl DqnAgent {
         (explore(q, epsilon, rng), q)
     }
 
-    /// One gradient step on `batch` (Algorithm 1, lines 38 to 40); returns the TD loss.
+    /// One gradient step on `batch` (Algorithm 1, lines 38 to 40); returns the TD loss. On flex
+    /// the batch's two halves take their gradients at once, one per core, and the step applies
+    /// their sum ([`crate::data_parallel`]).
     pub fn learn(&mut self, batch: &mut Batch) -> f32 {
         let size = batch.size;
         let (states, next_states) =
-            batch.take_states(self.stack_frames, &self.train_device, &self.device);
+            batch.take_states(self.stack_frames, &self.device, &self.device);
         let actions: Vec<i64> = batch.actions.iter().map(|a| a[0] as i64).collect();
         let actions =
-            Tensor::<2, Int>::from_data(TensorData::new(actions, [size, 1]), &self.train_device);
+            Tensor::<2, Int>::from_data(TensorData::new(actions, [size, 1]), &self.device);
         let rewards = Tensor::<2>::from_data(
             TensorData::new(batch.rewards.clone(), [size, 1]),
             &self.device,
         );
-
-        // y = r + γ max_a Q′(s′, a): no terminal states, learning never resets (section 3.2).
-        // Double DQN: y = r + γ Q′(s′, argmax_a Q(s′, a)). Where the bumper shield closes
-        // Forward in s′, the max leaves it out.
         let closed = forward_closed_offsets(&batch.next_forward_closed, &self.device);
-        let open_only = |q: Tensor<2>| match &closed {
-            Some(offsets) => q + offsets.clone(),
-            None => q,
-        };
-        let next_q = if self.config.double {
-            let best = open_only(self.online.valid().forward(next_states.clone())).argmax(1); // [batch, 1]
-            self.target.forward(next_states).gather(1, best)
-        } else {
-            open_only(self.target.forward(next_states)).max_dim(1) // [batch, 1]
-        };
-        let targets = (rewards + next_q.mul_scalar(self.config.gamma)).autodiff();
-        let q_taken = self.online.forward(states).gather(1, actions); // [batch, 1]
-        let loss = match self.config.loss {
-            TdLoss::Mse => MseLoss::new().forward(q_taken, targets, Reduction::Mean),
-            TdLoss::Huber => {
-                HuberLossConfig::new(1.0)
-                    .init()
-                    .forward(q_taken, targets, Reduction::Mean)
-            }
-        };
-        let loss_value = loss.clone().into_scalar::<f32>();
-        let mut grads = GradientsParams::from_grads(loss.backward(), &self.online);
+
+        let parts = self.halves.parts(size);
+        let split = parts.len() > 1;
+        let (online, target, config) = (&self.online, &self.target, &self.config);
+        let losses = self.halves.run(parts.len(), |k| {
+            let rows = parts[k].clone();
+            let part = |t: &Tensor<2>| t.clone().narrow(0, rows.start, rows.len());
+            let online = if split {
+                crate::data_parallel::fresh_leaves(online)
+            } else {
+                online.clone()
+            };
+            let next_states = next_states.clone().narrow(0, rows.start, rows.len());
+            let states = states.clone().narrow(0, rows.start, rows.len()).autodiff();
+
+            // y = r + γ max_a Q′(s′, a): no terminal states, learning never resets (section
+            // 3.2). Double DQN: y = r + γ Q′(s′, argmax_a Q(s′, a)). Where the bumper shield
+            // closes Forward in s′, the max leaves it out.
+            let open_only = |q: Tensor<2>| match &closed {
+                Some(offsets) => q + part(offsets),
+                None => q,
+            };
+            let next_q = if config.double {
+                let best = open_only(online.valid().forward(next_states.clone())).argmax(1); // [part, 1]
+                target.forward(next_states).gather(1, best)
+            } else {
+                open_only(target.forward(next_states)).max_dim(1) // [part, 1]
+            };
+            let targets = (part(&rewards) + next_q.mul_scalar(config.gamma)).autodiff();
+            let taken = actions.clone().narrow(0, rows.start, rows.len()).autodiff();
+            let q_taken = online.forward(states).gather(1, taken); // [part, 1]
+            let loss = match config.loss {
+                TdLoss::Mse => MseLoss::new().forward(q_taken, targets, Reduction::Mean),
+                TdLoss::Huber => {
+                    HuberLossConfig::new(1.0)
+                        .init()
+                        .forward(q_taken, targets, Reduction::Mean)
+                }
+            };
+            let weight = rows.len() as f32 / size as f32;
+            let value = loss.clone().into_scalar::<f32>();
+            (
+                weight,
+                value,
+                GradientsParams::from_grads(loss.backward(), &online),
+            )
+        });
+        let loss_value = losses.iter().map(|(weight, value, _)| weight * value).sum();
+        let mut grads = crate::data_parallel::weighted_sum(
+            &self.online,
+            losses
+                .into_iter()
+                .map(|(weight, _, grads)| (weight, grads))
+                .collect(),
+        );
         clip_by_global_norm(&self.online, &mut grads, self.config.max_grad_norm);
         self.online = self
             .optimizer
             .step(self.config.learning_rate, self.online.clone(), grads);
         self.target = soft_update(self.target.clone(), &self.online.valid(), self.config.tau);
         loss_value
+    }
+
+    /// Runs the updates in one pass over the whole batch (`false`) or as two halves at once
+    /// (`true`, flex's default): for comparing the two (tests, the bench).
+    pub fn set_split(&mut self, split: bool) {
+        self.halves = crate::data_parallel::Halves::new(split);
     }
 
     /// The online network, as trained.

@@ -9,6 +9,7 @@
 pub mod checkpoint;
 pub mod container;
 pub mod crc32;
+pub mod data_parallel;
 pub mod ddpg;
 pub mod dqn;
 pub mod fast_conv;

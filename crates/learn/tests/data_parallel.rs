@@ -1,0 +1,146 @@
+//! An update split in two halves at once (`mdrl_learn::data_parallel`, flex's default) moves the
+//! networks as one pass over the whole batch does, up to float rounding, and does so the same
+//! way every time for a seed.
+
+use burn::module::{Module, ModuleVisitor, Param};
+use burn::prelude::*;
+use mdrl_core::{FRAME_LEN, Frame, Rng};
+use mdrl_learn::{Batch, DdpgAgent, DdpgConfig, DqnAgent, DqnConfig, Replay, cpu_device};
+
+/// A replay of `capacity` transitions of random frames and actions.
+fn replay(stack: usize, capacity: usize, continuous: bool) -> Replay {
+    let mut rng = Rng::new(11);
+    let mut replay = Replay::new(capacity, stack).unwrap();
+    let frame = |rng: &mut Rng| {
+        Frame::from_bytes(
+            &(0..FRAME_LEN)
+                .map(|_| rng.below(256) as u8)
+                .collect::<Vec<u8>>(),
+        )
+        .unwrap()
+    };
+    replay.push_first_frame(&frame(&mut rng));
+    for _ in 0..capacity {
+        let action = if continuous {
+            [rng.next_f32() * 2.0 - 1.0, rng.next_f32()]
+        } else {
+            [rng.below(3) as f32, 0.0]
+        };
+        let reward = rng.next_f32() * 4.0 - 1.0;
+        let next = frame(&mut rng);
+        replay.push(action, reward, &next);
+    }
+    replay
+}
+
+/// All parameters of a module, flattened, in visiting order.
+fn parameters<M: Module>(module: &M) -> Vec<f32> {
+    struct Collect(Vec<f32>);
+    impl ModuleVisitor for Collect {
+        fn visit_float<const D: usize>(&mut self, param: &Param<Tensor<D>>) {
+            self.0
+                .extend(param.val().into_data().try_into_vec::<f32>().unwrap());
+        }
+    }
+    let mut collect = Collect(Vec::new());
+    module.visit(&mut collect);
+    collect.0
+}
+
+/// The largest difference between two parameter lists, against the largest parameter moved.
+fn relative_gap(a: &[f32], b: &[f32], start: &[f32]) -> f32 {
+    let gap = a
+        .iter()
+        .zip(b)
+        .map(|(x, y)| (x - y).abs())
+        .fold(0.0, f32::max);
+    let moved = a
+        .iter()
+        .zip(start)
+        .map(|(x, s)| (x - s).abs())
+        .fold(0.0, f32::max);
+    assert!(moved > 0.0, "the updates moved the network");
+    gap / moved
+}
+
+fn dqn_after(split: bool, updates: usize) -> (Vec<f32>, Vec<f32>, Vec<f32>) {
+    let memory = replay(4, 300, false);
+    let device = cpu_device();
+    let mut agent = DqnAgent::new(
+        DqnConfig {
+            double: true,
+            ..DqnConfig::default()
+        },
+        4,
+        &device,
+        &mut Rng::new(5),
+    );
+    agent.set_split(split);
+    let start = parameters(agent.online());
+    let (mut rng, mut batch, mut losses) = (Rng::new(9), Batch::default(), Vec::new());
+    for _ in 0..updates {
+        memory.sample(&mut rng, 32, &mut batch);
+        losses.push(agent.learn(&mut batch));
+    }
+    (start, parameters(agent.online()), losses)
+}
+
+#[test]
+fn a_dqn_update_in_halves_is_the_whole_batch_update() {
+    let (start, whole, whole_losses) = dqn_after(false, 3);
+    let (_, halves, half_losses) = dqn_after(true, 3);
+    let gap = relative_gap(&whole, &halves, &start);
+    assert!(
+        gap < 1e-3,
+        "the halves' updates drift from the whole batch's: {gap}"
+    );
+    for (a, b) in whole_losses.iter().zip(&half_losses) {
+        assert!(
+            (a - b).abs() <= 1e-4 * a.abs().max(1.0),
+            "loss {a} against {b}"
+        );
+    }
+    let (_, again, again_losses) = dqn_after(true, 3);
+    assert!(
+        halves == again,
+        "the same seed makes the same updates, bit for bit"
+    );
+    assert_eq!(half_losses, again_losses);
+}
+
+fn ddpg_after(split: bool, updates: usize) -> (Vec<f32>, Vec<f32>, Vec<(f32, f32)>) {
+    let memory = replay(1, 300, true);
+    let device = cpu_device();
+    let mut agent = DdpgAgent::new(DdpgConfig::default(), 1, &device, &mut Rng::new(6));
+    agent.set_split(split);
+    let mut start = parameters(agent.actor());
+    start.extend(parameters(agent.critic()));
+    let (mut rng, mut batch, mut losses) = (Rng::new(10), Batch::default(), Vec::new());
+    for _ in 0..updates {
+        memory.sample(&mut rng, 64, &mut batch);
+        losses.push(agent.learn(&mut batch));
+    }
+    let mut end = parameters(agent.actor());
+    end.extend(parameters(agent.critic()));
+    (start, end, losses)
+}
+
+#[test]
+fn a_ddpg_update_in_halves_is_the_whole_batch_update() {
+    let (start, whole, whole_losses) = ddpg_after(false, 3);
+    let (_, halves, half_losses) = ddpg_after(true, 3);
+    let gap = relative_gap(&whole, &halves, &start);
+    assert!(
+        gap < 1e-3,
+        "the halves' updates drift from the whole batch's: {gap}"
+    );
+    for ((critic_a, actor_a), (critic_b, actor_b)) in whole_losses.iter().zip(&half_losses) {
+        assert!((critic_a - critic_b).abs() <= 1e-4 * critic_a.abs().max(1.0));
+        assert!((actor_a - actor_b).abs() <= 1e-4 * actor_a.abs().max(1.0));
+    }
+    let (_, again, _) = ddpg_after(true, 3);
+    assert!(
+        halves == again,
+        "the same seed makes the same updates, bit for bit"
+    );
+}
