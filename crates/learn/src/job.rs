@@ -220,13 +220,14 @@ impl<B: Body> Job<B> {
         write_all(&self.dir, self.files_to_save()?)
     }
 
-    /// A periodic save, off the caller's thread: the state of this step is taken here (the
-    /// small files' bytes, and a copy of the replay), and a thread makes the checkpoint's
-    /// bytes, then writes and syncs every file, so that a loop that must keep its pace (the
-    /// robot's 5 Hz, whose watchdog stops the base after 0.6 s) waits neither for the disk nor
-    /// for the checkpoint's encoding and checksum: the checkpoint of a 50,000-transition replay
-    /// is about 240 MB, and issue 14 saw the watchdog stop the base while the loop made, wrote
-    /// and synced it. The copy of the replay costs its memory once more until it is written.
+    /// A periodic save, off the caller's thread: the state of this step is taken here (each
+    /// section's bytes, the replay's a copy of its live contents), and a thread lays out the
+    /// checkpoint and its checksum, then writes and syncs every file, so that a loop that must
+    /// keep its pace (the robot's 5 Hz, whose watchdog stops the base after 0.6 s) waits
+    /// neither for the disk nor for the checksum over it: the checkpoint of a
+    /// 50,000-transition replay is about 240 MB, and issue 14 saw the watchdog stop the base
+    /// while the loop made, wrote and synced it. The copy costs the replay's size once more
+    /// until it is written.
     /// The save before must have finished: if it failed, that failure is returned here and
     /// this save stays due.
     fn save_in_background(&self) -> Result<(), JobError> {
