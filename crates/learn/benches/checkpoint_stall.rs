@@ -3,7 +3,8 @@
 //! 50,000-transition replay steps in `simple` with learning off (so that a step is the sim, the
 //! fusion, one batch-1 action and the replay push), a checkpoint every 10,000 steps, until the
 //! replay is full and one more save has started. It prints the time of the steps that start a
-//! save against all the others, and what making the checkpoint's bytes on the loop costs (what
+//! save against all the others (the slowest five named), the last step (whose save is
+//! synchronous, as a run ends), and what making the checkpoint's bytes on the loop costs (what
 //! the loop paid before `Job::save_in_background` took only a snapshot there).
 //!
 //! `cargo bench -p mdrl-learn --features fs --bench checkpoint_stall`; `MDRL_BENCH_CAPACITY`
@@ -47,14 +48,22 @@ fn main() {
     let _ = cpu_device();
 
     let (mut others, mut at_saves) = (Vec::new(), Vec::new());
+    let mut slowest: Vec<(f64, u64)> = Vec::new();
+    let mut last_ms = 0.0;
     for _ in 0..steps {
         let start = Instant::now();
         let report = job.step(0.0).expect("a step");
         let ms = start.elapsed().as_secs_f64() * 1e3;
-        if report.step.is_multiple_of(CHECKPOINT_EVERY) && report.step < steps {
+        if report.step == steps {
+            // The last step saves before it returns (Job::save, synchronous), as a run ends.
+            last_ms = ms;
+        } else if report.step.is_multiple_of(CHECKPOINT_EVERY) {
             at_saves.push((report.step, ms));
         } else {
             others.push(ms);
+            slowest.push((ms, report.step));
+            slowest.sort_by(|a, b| b.0.total_cmp(&a.0));
+            slowest.truncate(5);
         }
     }
     job.wait_for_writer().expect("the last periodic save");
@@ -79,9 +88,15 @@ fn main() {
         others.last().copied().unwrap_or(0.0),
         others.len()
     );
+    let slowest: Vec<String> = slowest
+        .iter()
+        .map(|(ms, step)| format!("step {step}: {ms:.1} ms"))
+        .collect();
+    println!("the slowest steps without a save: {}", slowest.join(", "));
     for (step, ms) in &at_saves {
         println!("step {step} (starts a save): {ms:.2} ms");
     }
+    println!("the last step, whose save is written before it returns: {last_ms:.1} ms");
     println!(
         "on the loop, for the full replay: the snapshot {snapshot_ms:.1} ms; the checkpoint's \
          bytes made there instead {encode_ms:.1} ms"
