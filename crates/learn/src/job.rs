@@ -339,3 +339,57 @@ fn write_all(dir: &RunDir, save: SaveFiles) -> Result<(), JobError> {
     }
     Ok(())
 }
+
+#[cfg(all(test, unix))]
+mod tests {
+    use super::*;
+    use mdrl_sim::{SimBody, SimConfig, shipped};
+
+    /// A periodic save is written by another thread: the step that starts one returns while its
+    /// checkpoint cannot even be opened (a FIFO in the place of its temp file blocks the writer
+    /// until something reads it). A save on the loop would hold that step until then.
+    #[test]
+    fn a_periodic_save_does_not_hold_the_step_that_starts_it() {
+        let dir = std::env::temp_dir().join(format!("mdrl-job-off-loop-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        let mut config = RunConfig::preset("dqn-n1").unwrap();
+        config.steps = 100;
+        config.checkpoint_every = 10;
+        config.learning_starts = 1_000;
+        config.memory.replay_capacity = 200;
+        let world = shipped::world("simple").unwrap().unwrap();
+        let body = SimBody::new(world, SimConfig::default(), 1).unwrap();
+        let mut job = Job::create(&dir, config, body).unwrap();
+        for _ in 0..9 {
+            job.step(0.0).unwrap();
+        }
+        let fifo = dir.join(format!("{}.tmp", files::CHECKPOINT));
+        let made = std::process::Command::new("mkfifo").arg(&fifo).status();
+        assert!(made.is_ok_and(|s| s.success()), "mkfifo {}", fifo.display());
+
+        let (returned, stepped) = std::sync::mpsc::channel();
+        let stepper = std::thread::spawn(move || {
+            let step = job.step(0.0).map(|report| report.step);
+            let _ = returned.send(());
+            (job, step)
+        });
+        let in_time = stepped
+            .recv_timeout(std::time::Duration::from_secs(60))
+            .is_ok();
+        // Let the writer through either way, so that nothing is left blocked.
+        let reader = {
+            let fifo = fifo.clone();
+            std::thread::spawn(move || std::fs::read(fifo).map(|bytes| bytes.len()))
+        };
+        assert!(in_time, "the step that starts a save waited for its write");
+        let (job, step) = stepper.join().unwrap();
+        assert_eq!(step.unwrap(), 10);
+        // A FIFO cannot be synced, so this save fails and stays due; the checkpoint's bytes
+        // went through it, whole.
+        assert!(job.wait_for_writer().is_err());
+        let read = reader.join().unwrap().unwrap();
+        assert!(read > 1_000, "{read} bytes of checkpoint went through the FIFO");
+        drop(job);
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+}

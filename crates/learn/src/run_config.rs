@@ -169,7 +169,7 @@ impl Default for RunConfig {
 
 /// The names of the presets: the paper's experiments, then the project's own exploring DQN
 /// and DDPG (docs/DECISIONS.md, "The exploring presets").
-pub const PRESETS: [&str; 11] = [
+pub const PRESETS: [&str; 12] = [
     "dqn-n1",
     "dqn-n5",
     "dqn-n8",
@@ -181,6 +181,7 @@ pub const PRESETS: [&str; 11] = [
     "explore-dqn-visits-n5",
     "explore-dqn-visits-n8",
     "explore-ddpg",
+    "explore-ddpg-visits",
 ];
 
 impl RunConfig {
@@ -188,10 +189,14 @@ impl RunConfig {
     /// replay 50,000) or `ddpg` (n = 1, 20,000 steps, replay 20,000, window 100), or the
     /// project's exploring DQN `explore-dqn-n1`, `-n5`, `-n8` ([`RunConfig::explore_dqn`]) and
     /// DDPG `explore-ddpg` ([`RunConfig::explore_ddpg`]), and the exploring DQN that sees where
-    /// it has been, `explore-dqn-visits-n1`, `-n5`, `-n8` ([`RunConfig::explore_dqn_visits`]).
+    /// it has been, `explore-dqn-visits-n1`, `-n5`, `-n8` ([`RunConfig::explore_dqn_visits`]),
+    /// and its DDPG counterpart `explore-ddpg-visits` ([`RunConfig::explore_ddpg_visits`]).
     pub fn preset(name: &str) -> Option<Self> {
         if name == "explore-ddpg" {
             return Some(Self::explore_ddpg());
+        }
+        if name == "explore-ddpg-visits" {
+            return Some(Self::explore_ddpg_visits());
         }
         if let Some(n) = name.strip_prefix("explore-dqn-visits-n") {
             return match n {
@@ -328,6 +333,35 @@ impl RunConfig {
             },
             fusion: dqn.fusion,
             ..paper
+        }
+    }
+
+    /// The exploring pixel DDPG ([`RunConfig::explore_ddpg`]) that sees where it has been and
+    /// cannot push against a contact (docs/DECISIONS.md, "explore-ddpg-visits"):
+    /// - the visit band in the frame's top 8 rows, as `explore-dqn-visits-n1` has it;
+    /// - a novelty bonus of 3 instead of 1, so that new floor outweighs the open space that
+    ///   eq. 6 pays up to 3 a step for (the loop `explore-ddpg` falls into earns about 3.5 a
+    ///   step without ever entering a new cell);
+    /// - the bumper shield, which closes the gas while a bumper is pressed.
+    ///
+    /// Everything else is `explore-ddpg`'s.
+    pub fn explore_ddpg_visits() -> Self {
+        let explore = Self::explore_ddpg();
+        Self {
+            preset: "explore-ddpg-visits".to_string(),
+            reward: RewardConfig {
+                novelty_bonus: 3.0,
+                ..explore.reward.clone()
+            },
+            fusion: FusionConfig {
+                visit_rows: 8,
+                ..explore.fusion.clone()
+            },
+            actions: ActionConfig {
+                bumper_shield: true,
+                ..explore.actions.clone()
+            },
+            ..explore
         }
     }
 
@@ -559,6 +593,21 @@ mod tests {
                 ..ddpg
             },
             paper
+        );
+        // explore-ddpg-visits is explore-ddpg with the band, a bonus of 3 and the shield only.
+        let visits = RunConfig::preset("explore-ddpg-visits").unwrap();
+        assert_eq!(visits.fusion.visit_rows, 8);
+        assert_eq!(visits.reward.novelty_bonus, 3.0);
+        assert!(visits.actions.bumper_shield && !ddpg.actions.bumper_shield);
+        assert_eq!(
+            RunConfig {
+                preset: ddpg.preset.clone(),
+                reward: ddpg.reward.clone(),
+                fusion: ddpg.fusion.clone(),
+                actions: ddpg.actions.clone(),
+                ..visits
+            },
+            ddpg
         );
     }
 
