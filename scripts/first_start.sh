@@ -21,6 +21,7 @@ cleanup() {
 trap cleanup EXIT
 
 git clone --quiet . "$work/mdrl"
+commit=$(git -C "$work/mdrl" rev-parse --short HEAD)
 mkdir -p "$work/cargo-home" "$work/bin"
 # rustup's proxies, without anything else `cargo install` put beside them.
 for tool in cargo rustc rustup rustdoc rustfmt cargo-fmt cargo-clippy clippy-driver; do
@@ -51,12 +52,10 @@ until curl -sf -o /dev/null "http://127.0.0.1:$port/"; do
 done
 first_page=$(( $(date +%s) - started ))
 
-# The second at which a phase's first line appeared.
+# The second at which each phase's end was printed: each phase begins where the one before ended.
 at() { grep -m1 -- "$1" "$work/serve.log" | awk '{ print $1 " s" }'; }
-echo "commit $(git rev-parse --short HEAD); $(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2 | xargs), $(nproc) cores"
-echo "  wasm-bindgen-cli install starts: $(at 'Installing wasm-bindgen' || true)"
-echo "  the page's bundle starts: $(at 'Compiling mdrl-web' || true)"
-echo "  the bundle is bound: $(at 'web/pkg/mdrl_web_bg.wasm' || true)"
-echo "  the server's crate compiles: $(at 'Compiling mdrl-server' || true)"
+echo "commit $commit; $(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2 | xargs), $(nproc) cores"
+echo "  wasm-bindgen-cli installed: $(at 'Installed package' || true)"
+echo "  the page's bundle bound: $(at 'web/pkg/mdrl_web_bg.wasm' || true)"
 echo "  the server listens: $(at 'listening' || true)"
 echo "first page after $first_page s"
