@@ -388,7 +388,10 @@ mod tests {
         // went through it, whole.
         assert!(job.wait_for_writer().is_err());
         let read = reader.join().unwrap().unwrap();
-        assert!(read > 1_000, "{read} bytes of checkpoint went through the FIFO");
+        assert!(
+            read > 1_000,
+            "{read} bytes of checkpoint went through the FIFO"
+        );
         drop(job);
         let _ = std::fs::remove_dir_all(&dir);
     }

@@ -590,7 +590,7 @@ mod tests {
                 reward: paper.reward.clone(),
                 fusion: paper.fusion.clone(),
                 preset: paper.preset.clone(),
-                ..ddpg
+                ..ddpg.clone()
             },
             paper
         );
