@@ -85,21 +85,24 @@ fn load_optimizer(bytes: &[u8]) -> Result<ModuleOptimizer, CheckpointError> {
 }
 
 /// A run's state at one step, taken to be made into checkpoint bytes later, maybe on another
-/// thread ([`Trainer::checkpoint_snapshot`]): every section's bytes, the replay's included (a
-/// copy of its live frames, actions and rewards). What is left for later is the file's layout
-/// and the checksum over it all, which for a full replay (240 MB for 50,000 transitions of
-/// n = 8) take a loop that must keep its pace (the robot's 5 Hz) too long. A copy of the
-/// replay's memory as it is would cost more for a replay still filling, whose untouched pages
-/// cost nothing until copied.
+/// thread ([`Trainer::checkpoint_snapshot`]): every section's bytes but the replay's, and a
+/// clone of the replay, whose frames it shares copy-on-write with the live one (`replay`'s
+/// chunks). What is left for later is the replay's bytes (240 MB for 50,000 transitions of
+/// n = 8), the file's layout and the checksum over it all, which together take a loop that
+/// must keep its pace (the robot's 5 Hz) far too long.
 #[derive(Debug, Clone)]
 pub struct CheckpointSnapshot {
     sections: Container,
+    replay: Replay,
 }
 
 impl CheckpointSnapshot {
     /// The checkpoint file's bytes: those [`Trainer::checkpoint`] returns for the same step.
     pub fn into_bytes(self) -> Vec<u8> {
-        self.sections.to_bytes(&CHECKPOINT)
+        let mut sections = self.sections;
+        sections.put("replay", self.replay.to_bytes());
+        drop(self.replay);
+        sections.to_bytes(&CHECKPOINT)
     }
 }
 
@@ -110,7 +113,8 @@ impl<B: Body> Trainer<B> {
     }
 
     /// The whole run, to be made into checkpoint bytes later ([`CheckpointSnapshot::into_bytes`]).
-    /// What it costs the caller is a copy of the replay's live contents.
+    /// What it costs the caller is the networks' and optimisers' bytes (a few MB) and a clone
+    /// of the replay that shares its frames.
     pub fn checkpoint_snapshot(&self) -> CheckpointSnapshot {
         let mut c = Container::new();
         let state = TrainerState {
@@ -130,7 +134,6 @@ impl<B: Body> Trainer<B> {
             serde_json::to_vec_pretty(&state).expect("state serialises"),
         );
         c.put("body", self.body.save_state());
-        c.put("replay", self.replay.to_bytes());
         c.put(
             "frame_stack",
             self.stack
@@ -155,7 +158,10 @@ impl<B: Body> Trainer<B> {
                 c.put("critic_optimizer", optimizer_bytes(critic_optimizer));
             }
         }
-        CheckpointSnapshot { sections: c }
+        CheckpointSnapshot {
+            sections: c,
+            replay: self.replay.clone(),
+        }
     }
 
     /// Continues a run from checkpoint `bytes` with `body`, a fresh body of the same world.

@@ -221,13 +221,13 @@ impl<B: Body> Job<B> {
     }
 
     /// A periodic save, off the caller's thread: the state of this step is taken here (each
-    /// section's bytes, the replay's a copy of its live contents), and a thread lays out the
-    /// checkpoint and its checksum, then writes and syncs every file, so that a loop that must
-    /// keep its pace (the robot's 5 Hz, whose watchdog stops the base after 0.6 s) waits
-    /// neither for the disk nor for the checksum over it: the checkpoint of a
-    /// 50,000-transition replay is about 240 MB, and issue 14 saw the watchdog stop the base
-    /// while the loop made, wrote and synced it. The copy costs the replay's size once more
-    /// until it is written.
+    /// section's bytes but the replay's, and a clone of the replay that shares its frames
+    /// copy-on-write), and a thread makes the replay's bytes, lays out the checkpoint and its
+    /// checksum, then writes and syncs every file, so that a loop that must keep its pace (the
+    /// robot's 5 Hz, whose watchdog stops the base after 0.6 s) waits neither for the disk nor
+    /// for the copy and checksum: the checkpoint of a 50,000-transition replay is about 240 MB,
+    /// and issue 14 saw the watchdog stop the base while the loop made, wrote and synced it.
+    /// While the writer runs, the loop's pushes copy the 1.2 MB chunk they write to, once.
     /// The save before must have finished: if it failed, that failure is returned here and
     /// this save stays due.
     fn save_in_background(&self) -> Result<(), JobError> {

@@ -11,11 +11,24 @@
 //! 50,000 transitions with n = 8 take 50,008 × 4,800 bytes ≈ 0.24 GB, where stacked f32 states
 //! for s and s′ would take about 15 GB.
 //!
+//! The ring is kept in chunks of [`CHUNK_FRAMES`] frames, each shared copy-on-write, so that a
+//! clone of the replay costs a pointer a chunk and the actions and rewards (0.6 MB at 50,000
+//! transitions), not its 0.24 GB of frames. A checkpoint takes such a clone on the training
+//! loop and makes its bytes on another thread (`Trainer::checkpoint_snapshot`): meanwhile the
+//! loop's pushes copy only the chunk they write to, once, while the clone still holds it.
+//!
 //! The stream can break: a robot resumed from a checkpoint, or driving again after a battery
 //! pause, sees a world that moved on without it. [`Replay::push_break`] marks that place, so no
 //! transition pairs a frame from before with one from after, and no state stacks both.
 
+use std::sync::Arc;
+
 use mdrl_core::{ConfigError, FRAME_LEN, Frame, MAX_STACK_FRAMES, Rng};
+
+/// Frames a chunk of the ring holds: 256 frames are 1.2 MB, the most a push copies while a
+/// checkpoint's clone holds its chunk (about 0.2 ms), and a full replay of 50,008 frames is 196
+/// chunks.
+pub const CHUNK_FRAMES: usize = 256;
 
 /// The action stored for a break in the stream ([`Replay::push_break`]): no agent's action is
 /// NaN, and the replay's bytes keep it as it is.
@@ -26,8 +39,10 @@ pub const BREAK_ACTION: [f32; 2] = [f32::NAN, f32::NAN];
 pub struct Replay {
     capacity: usize,
     stack: usize,
-    /// Frame `i` lives at `frames[(i % ring) * FRAME_LEN..]`, `ring = capacity + stack`.
-    frames: Vec<u8>,
+    /// Frame `i` lives in slot `i % ring` (`ring = capacity + stack`), slot `j` at
+    /// `chunks[j / CHUNK_FRAMES][(j % CHUNK_FRAMES) * FRAME_LEN..]`; chunks are shared with
+    /// clones until written.
+    chunks: Vec<Arc<Vec<u8>>>,
     /// Frames pushed so far (the first one, then one per transition).
     frames_pushed: u64,
     /// Action and reward of transition `k` at `k % capacity`. Discrete actions store their
@@ -74,10 +89,16 @@ impl Replay {
             ));
         }
         let ring = capacity + stack;
+        let chunks = (0..ring.div_ceil(CHUNK_FRAMES))
+            .map(|c| {
+                let frames = CHUNK_FRAMES.min(ring - c * CHUNK_FRAMES);
+                Arc::new(vec![0; frames * FRAME_LEN])
+            })
+            .collect();
         Ok(Self {
             capacity,
             stack,
-            frames: vec![0; ring * FRAME_LEN],
+            chunks,
             frames_pushed: 0,
             actions: vec![[0.0; 2]; capacity],
             rewards: vec![0.0; capacity],
@@ -111,7 +132,23 @@ impl Replay {
 
     /// Bytes the memory holds for its frames, actions and rewards.
     pub fn allocated_bytes(&self) -> usize {
-        self.frames.capacity() + self.actions.capacity() * 8 + self.rewards.capacity() * 4
+        let frames: usize = self.chunks.iter().map(|chunk| chunk.capacity()).sum();
+        frames + self.actions.capacity() * 8 + self.rewards.capacity() * 4
+    }
+
+    /// How many of the ring's chunks this replay and `other` share, not yet copied by a write.
+    pub fn chunks_shared_with(&self, other: &Replay) -> usize {
+        self.chunks
+            .iter()
+            .zip(&other.chunks)
+            .filter(|(a, b)| Arc::ptr_eq(a, b))
+            .count()
+    }
+
+    /// The bytes of ring slot `slot`.
+    fn slot(&self, slot: usize) -> &[u8] {
+        let at = (slot % CHUNK_FRAMES) * FRAME_LEN;
+        &self.chunks[slot / CHUNK_FRAMES][at..at + FRAME_LEN]
     }
 
     fn ring(&self) -> u64 {
@@ -120,7 +157,10 @@ impl Replay {
 
     fn store_frame(&mut self, frame: &Frame) {
         let slot = (self.frames_pushed % self.ring()) as usize;
-        self.frames[slot * FRAME_LEN..(slot + 1) * FRAME_LEN].copy_from_slice(frame.as_bytes());
+        let at = (slot % CHUNK_FRAMES) * FRAME_LEN;
+        // A chunk a clone still holds is copied here first, this once.
+        let chunk = Arc::make_mut(&mut self.chunks[slot / CHUNK_FRAMES]);
+        chunk[at..at + FRAME_LEN].copy_from_slice(frame.as_bytes());
         self.frames_pushed += 1;
     }
 
@@ -166,8 +206,7 @@ impl Replay {
             index < self.frames_pushed && index + self.ring() >= self.frames_pushed,
             "frame {index} is not in the ring"
         );
-        let slot = (index % self.ring()) as usize;
-        &self.frames[slot * FRAME_LEN..(slot + 1) * FRAME_LEN]
+        self.slot((index % self.ring()) as usize)
     }
 
     /// The frames of the state whose newest frame is `newest`, newest first, with the start-up
@@ -515,6 +554,26 @@ mod tests {
             bytes >= 50_000 * FRAME_LEN,
             "every frame is really allocated: {bytes}"
         );
+    }
+
+    #[test]
+    fn a_clone_shares_the_frames_until_a_push_copies_the_one_chunk_it_writes() {
+        let (capacity, n) = (3 * CHUNK_FRAMES, 8);
+        let mut replay = filled(capacity, n, 2 * capacity as u64);
+        let chunks = replay.chunks.len();
+        let snapshot = replay.clone();
+        let bytes = snapshot.to_bytes();
+        assert_eq!(replay.chunks_shared_with(&snapshot), chunks);
+        // Five frames into one chunk: slots 761 to 765 of a ring of 776, in chunk 2.
+        let slot = (replay.frames_pushed % replay.ring()) as usize;
+        assert_eq!((slot / CHUNK_FRAMES, (slot + 4) / CHUNK_FRAMES), (2, 2));
+        for k in 0..5 {
+            replay.push([1.0, 0.0], 2.0, &frame(1_000 + k));
+        }
+        assert_eq!(replay.chunks_shared_with(&snapshot), chunks - 1);
+        assert_eq!(snapshot.to_bytes(), bytes, "the clone is as it was");
+        assert_ne!(replay.to_bytes(), bytes);
+        assert_eq!(Replay::from_bytes(&bytes).unwrap(), snapshot);
     }
 
     #[test]
