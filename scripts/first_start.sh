@@ -3,10 +3,10 @@
 # in a fresh clone of this checkout's HEAD with nothing of earlier builds: an empty cargo home
 # (so every crate is downloaded and wasm-bindgen-cli is built), an empty target dir, and a PATH
 # without the wasm-bindgen already installed here; the rest of the environment (certificates,
-# proxies) is kept. The Rust toolchain (rustup's) and the wasm32
-# target stay, as on a machine that has Rust. It prints the seconds from the command to the
-# first page (`GET /` answering 200) and to each phase's first line of output, then stops the
-# server and removes everything it made. Run it with nothing else on the machine.
+# proxies) is kept. The Rust toolchain (rustup's) stays, as on a machine that has Rust, and so
+# does the wasm32 target if rustup already has it. It prints the seconds from the command to
+# the first page (`GET /` answering 200) and to the end of each phase, then stops the server
+# and removes everything it made. Run it with nothing else on the machine.
 #
 #   bash scripts/first_start.sh [PORT]      (default 18080)
 set -euo pipefail

@@ -26,8 +26,7 @@ use std::sync::Arc;
 use mdrl_core::{ConfigError, FRAME_LEN, Frame, MAX_STACK_FRAMES, Rng};
 
 /// Frames a chunk of the ring holds: 256 frames are 1.2 MB, the most a push copies while a
-/// checkpoint's clone holds its chunk (about 0.2 ms), and a full replay of 50,008 frames is 196
-/// chunks.
+/// checkpoint's clone holds its chunk, and a full replay of 50,008 frames is 196 chunks.
 pub const CHUNK_FRAMES: usize = 256;
 
 /// The action stored for a break in the stream ([`Replay::push_break`]): no agent's action is
@@ -137,7 +136,8 @@ impl Replay {
     }
 
     /// How many of the ring's chunks this replay and `other` share, not yet copied by a write.
-    pub fn chunks_shared_with(&self, other: &Replay) -> usize {
+    #[cfg(test)]
+    fn chunks_shared_with(&self, other: &Replay) -> usize {
         self.chunks
             .iter()
             .zip(&other.chunks)
@@ -145,10 +145,10 @@ impl Replay {
             .count()
     }
 
-    /// The bytes of ring slot `slot`.
-    fn slot(&self, slot: usize) -> &[u8] {
+    /// Where ring slot `slot` lives: its chunk, and the byte range within it.
+    fn locate(slot: usize) -> (usize, std::ops::Range<usize>) {
         let at = (slot % CHUNK_FRAMES) * FRAME_LEN;
-        &self.chunks[slot / CHUNK_FRAMES][at..at + FRAME_LEN]
+        (slot / CHUNK_FRAMES, at..at + FRAME_LEN)
     }
 
     fn ring(&self) -> u64 {
@@ -156,11 +156,9 @@ impl Replay {
     }
 
     fn store_frame(&mut self, frame: &Frame) {
-        let slot = (self.frames_pushed % self.ring()) as usize;
-        let at = (slot % CHUNK_FRAMES) * FRAME_LEN;
+        let (chunk, bytes) = Self::locate((self.frames_pushed % self.ring()) as usize);
         // A chunk a clone still holds is copied here first, this once.
-        let chunk = Arc::make_mut(&mut self.chunks[slot / CHUNK_FRAMES]);
-        chunk[at..at + FRAME_LEN].copy_from_slice(frame.as_bytes());
+        Arc::make_mut(&mut self.chunks[chunk])[bytes].copy_from_slice(frame.as_bytes());
         self.frames_pushed += 1;
     }
 
@@ -206,7 +204,8 @@ impl Replay {
             index < self.frames_pushed && index + self.ring() >= self.frames_pushed,
             "frame {index} is not in the ring"
         );
-        self.slot((index % self.ring()) as usize)
+        let (chunk, bytes) = Self::locate((index % self.ring()) as usize);
+        &self.chunks[chunk][bytes]
     }
 
     /// The frames of the state whose newest frame is `newest`, newest first, with the start-up
