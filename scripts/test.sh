@@ -9,8 +9,17 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
-step() { printf '\n== %s\n' "$*"; }
+# Each step's heading is preceded by the time the one before it took, so a CI log shows where
+# the run's minutes go.
 started=$(date +%s)
+step_started=
+step() {
+  local now
+  now=$(date +%s)
+  if [ -n "$step_started" ]; then printf '   (%d s)\n' $((now - step_started)); fi
+  step_started=$now
+  printf '\n== %s\n' "$*"
+}
 
 step "set-up"
 bash scripts/setup.sh --browser
