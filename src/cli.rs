@@ -376,11 +376,12 @@ pub struct EvalArgs {
     #[arg(long, value_name = "FILE")]
     pub trace: Option<PathBuf>,
     /// Drive with turns held this many steps instead of the weights' own setting
-    /// (`actions.turn_hold_steps`; 1 chooses every step).
+    /// (`actions.turn_hold_steps`; 1 chooses every step; DQN only).
     #[arg(long, value_name = "STEPS", allow_negative_numbers = true)]
     pub turn_hold_steps: Option<u32>,
     /// Drive with the opposite turn closed this many steps after a turn instead of the
-    /// weights' own setting (`actions.turn_commit_steps`; 1 leaves every action open).
+    /// weights' own setting (`actions.turn_commit_steps`; 1 leaves every action open). For
+    /// DDPG an opposite turn in place is driven towards the committed side.
     #[arg(long, value_name = "STEPS", allow_negative_numbers = true)]
     pub turn_commit_steps: Option<u32>,
     /// Drive with Forward (DQN) or the gas (DDPG) closed while a bumper is pressed

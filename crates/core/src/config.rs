@@ -344,7 +344,8 @@ pub struct ActionConfig {
     /// chooses again (1: every step is chosen, the paper's loop). Each held step is still a
     /// transition of its own in the replay. Our extension: a DQN that dithers between Left and
     /// Right in a narrow gap stays there for ever (docs/RESULTS.md), while the hand-written
-    /// wanderer, which commits to 2 to 9 steps of one turn, gets out.
+    /// wanderer, which commits to 2 to 9 steps of one turn, gets out. DQN only: a DDPG run
+    /// takes 1.
     #[cfg_attr(feature = "openapi", schema(minimum = 1, maximum = 32))]
     pub turn_hold_steps: u32,
     /// For this many control steps after a discrete turn (that step included), the opposite
@@ -353,7 +354,10 @@ pub struct ActionConfig {
     /// loop. Our extension: unlike a hold, it leaves Forward open at every step. The
     /// development sweep `dev-hold` found a held turn carried a policy past the headings where
     /// Forward was best, to where turning back looked best, and so on for ever
-    /// (docs/DECISIONS.md).
+    /// (docs/DECISIONS.md). For DDPG, an action that mostly turns (its turn outweighs its gas)
+    /// commits to its side, and while committed an action that mostly turns the other way is
+    /// driven as the same turn towards the committed side; one that mostly drives keeps its
+    /// steering (`mdrl_learn::ddpg::commit_turn`).
     #[cfg_attr(feature = "openapi", schema(minimum = 1, maximum = 32))]
     pub turn_commit_steps: u32,
     /// Forward is closed while the newest fused frame shows a contact: a band that a pressed

@@ -8,7 +8,7 @@ use burn::optim::{GradientsParams, ModuleOptimizer};
 use std::ops::Range;
 
 use burn::prelude::*;
-use mdrl_core::{ConfigError, ContinuousAction, Rng};
+use mdrl_core::{ConfigError, ContinuousAction, DiscreteAction, Rng};
 use serde::{Deserialize, Serialize};
 
 use crate::dqn::{trainable, unit_interval};
@@ -381,6 +381,40 @@ pub fn shield_gas(action: ContinuousAction, contact: bool) -> ContinuousAction {
     }
 }
 
+/// The side `action` commits a run to (`actions.turn_commit_steps`): Left for a positive turn,
+/// Right for a negative one, when the action mostly turns ([`ContinuousAction::is_turning`]: the
+/// turn outweighs the gas), as a discrete Left or Right turns in place. An action that mostly
+/// drives commits to nothing, whatever its steering.
+pub fn turn_side(action: ContinuousAction) -> Option<DiscreteAction> {
+    if !action.is_turning() || action.turn == 0.0 {
+        None
+    } else if action.turn > 0.0 {
+        Some(DiscreteAction::Left)
+    } else {
+        Some(DiscreteAction::Right)
+    }
+}
+
+/// The turn commitment for continuous actions, the DQN's counterpart (`actions.turn_commit_steps`,
+/// which closes the opposite turn and leaves Forward open): while a run is committed to
+/// `committed`, an action that mostly turns the other way is driven as the same turn towards the
+/// committed side; one that mostly drives keeps its steering. Why: `explore-ddpg-visits`' seed 4
+/// reached a contact, where the shield closes the gas, and alternated its turn between +1 and −1
+/// every step from then on, a left bumper answered by a right turn and a centre bumper by a left
+/// one (docs/DECISIONS.md, "The continuous turn commitment").
+pub fn commit_turn(
+    action: ContinuousAction,
+    committed: Option<DiscreteAction>,
+) -> ContinuousAction {
+    match (committed, turn_side(action)) {
+        (Some(DiscreteAction::Left), Some(DiscreteAction::Right))
+        | (Some(DiscreteAction::Right), Some(DiscreteAction::Left)) => {
+            ContinuousAction::new(-action.turn, action.gas)
+        }
+        _ => action,
+    }
+}
+
 /// The exploration noise (Algorithm 1, line 48) on an actor's action computed anywhere: by
 /// [`DdpgAgent::act`], or by the same weights on another device (the browser's WebGPU).
 pub fn explore(clean: ContinuousAction, sigma: f32, rng: &mut Rng) -> ContinuousAction {
@@ -408,6 +442,27 @@ pub fn actor_action(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_commitment_turns_only_an_opposite_turn_in_place_back_to_its_side() {
+        use DiscreteAction::{Left, Right};
+        let a = |turn, gas| ContinuousAction::new(turn, gas);
+        // Turning in place the other way: driven as the same turn towards the committed side.
+        assert_eq!(commit_turn(a(-1.0, 0.0), Some(Left)), a(1.0, 0.0));
+        assert_eq!(commit_turn(a(0.6, 0.2), Some(Right)), a(-0.6, 0.2));
+        // The committed side, or no commitment: unchanged.
+        assert_eq!(commit_turn(a(0.6, 0.2), Some(Left)), a(0.6, 0.2));
+        assert_eq!(commit_turn(a(-1.0, 0.0), None), a(-1.0, 0.0));
+        // Mostly driving (gas at least the turn), whatever the steering: unchanged, as the DQN's
+        // commitment leaves Forward open.
+        assert_eq!(commit_turn(a(-0.9, 1.0), Some(Left)), a(-0.9, 1.0));
+        assert_eq!(commit_turn(a(-0.5, 0.5), Some(Left)), a(-0.5, 0.5));
+        // Which side an action commits to.
+        assert_eq!(turn_side(a(0.3, 0.1)), Some(Left));
+        assert_eq!(turn_side(a(-0.3, 0.1)), Some(Right));
+        assert_eq!(turn_side(a(0.3, 0.3)), None);
+        assert_eq!(turn_side(a(0.0, 0.0)), None);
+    }
 
     #[test]
     fn the_shield_zeroes_only_the_gas_of_closed_rows() {

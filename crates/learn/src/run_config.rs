@@ -169,7 +169,7 @@ impl Default for RunConfig {
 
 /// The names of the presets: the paper's experiments, then the project's own exploring DQN
 /// and DDPG (docs/DECISIONS.md, "The exploring presets").
-pub const PRESETS: [&str; 12] = [
+pub const PRESETS: [&str; 13] = [
     "dqn-n1",
     "dqn-n5",
     "dqn-n8",
@@ -182,6 +182,7 @@ pub const PRESETS: [&str; 12] = [
     "explore-dqn-visits-n8",
     "explore-ddpg",
     "explore-ddpg-visits",
+    "explore-ddpg-commit",
 ];
 
 impl RunConfig {
@@ -190,13 +191,17 @@ impl RunConfig {
     /// project's exploring DQN `explore-dqn-n1`, `-n5`, `-n8` ([`RunConfig::explore_dqn`]) and
     /// DDPG `explore-ddpg` ([`RunConfig::explore_ddpg`]), and the exploring DQN that sees where
     /// it has been, `explore-dqn-visits-n1`, `-n5`, `-n8` ([`RunConfig::explore_dqn_visits`]),
-    /// and its DDPG counterpart `explore-ddpg-visits` ([`RunConfig::explore_ddpg_visits`]).
+    /// and its DDPG counterpart `explore-ddpg-visits` ([`RunConfig::explore_ddpg_visits`]), and
+    /// that with its turns committed, `explore-ddpg-commit` ([`RunConfig::explore_ddpg_commit`]).
     pub fn preset(name: &str) -> Option<Self> {
         if name == "explore-ddpg" {
             return Some(Self::explore_ddpg());
         }
         if name == "explore-ddpg-visits" {
             return Some(Self::explore_ddpg_visits());
+        }
+        if name == "explore-ddpg-commit" {
+            return Some(Self::explore_ddpg_commit());
         }
         if let Some(n) = name.strip_prefix("explore-dqn-visits-n") {
             return match n {
@@ -365,6 +370,24 @@ impl RunConfig {
         }
     }
 
+    /// [`RunConfig::explore_ddpg_visits`] with its turns committed 4 steps, as the exploring
+    /// DQN's are (`actions.turn_commit_steps`; for DDPG, `ddpg::commit_turn`): after a step
+    /// that mostly turns, a step that mostly turns the other way is driven towards the same
+    /// side. Driven this way at evaluation time in the development world, the weights of all
+    /// four `explore-ddpg-visits` runs stopped turning in place (docs/DECISIONS.md, "The
+    /// continuous turn commitment"). Everything else is `explore-ddpg-visits`'.
+    pub fn explore_ddpg_commit() -> Self {
+        let visits = Self::explore_ddpg_visits();
+        Self {
+            preset: "explore-ddpg-commit".to_string(),
+            actions: ActionConfig {
+                turn_commit_steps: 4,
+                ..visits.actions.clone()
+            },
+            ..visits
+        }
+    }
+
     /// Checks every field; errors carry the dotted path (`memory.stack_frames`).
     pub fn validate(&self) -> Result<(), ConfigError> {
         if self.world.trim().is_empty() {
@@ -411,6 +434,13 @@ impl RunConfig {
         }
         self.reward.validate().map_err(|e| e.within("reward"))?;
         self.actions.validate().map_err(|e| e.within("actions"))?;
+        if self.algorithm == Algorithm::Ddpg && self.actions.turn_hold_steps > 1 {
+            return Err(ConfigError::new(
+                "actions.turn_hold_steps",
+                "holds a DQN's discrete turns; a DDPG run chooses every step (1), and \
+                 actions.turn_commit_steps is its counterpart",
+            ));
+        }
         if self.actions.bumper_shield && !(self.fusion.bumpers && self.fusion.no_reading_as_far) {
             return Err(ConfigError::new(
                 "actions.bumper_shield",
@@ -605,9 +635,21 @@ mod tests {
                 reward: ddpg.reward.clone(),
                 fusion: ddpg.fusion.clone(),
                 actions: ddpg.actions.clone(),
-                ..visits
+                ..visits.clone()
             },
             ddpg
+        );
+        // explore-ddpg-commit is explore-ddpg-visits with its turns committed 4 steps only.
+        let commit = RunConfig::preset("explore-ddpg-commit").unwrap();
+        assert_eq!(commit.actions.turn_commit_steps, 4);
+        assert_eq!(visits.actions.turn_commit_steps, 1);
+        assert_eq!(
+            RunConfig {
+                preset: visits.preset.clone(),
+                actions: visits.actions.clone(),
+                ..commit
+            },
+            visits
         );
     }
 
@@ -706,6 +748,15 @@ mod tests {
         assert_eq!(
             field(r#"{"actions": {"turn_hold_steps": 33}}"#),
             "actions.turn_hold_steps"
+        );
+        // A DDPG run has no discrete turn to hold; its commitment is accepted.
+        assert_eq!(
+            field(r#"{"preset": "ddpg", "actions": {"turn_hold_steps": 4}}"#),
+            "actions.turn_hold_steps"
+        );
+        assert!(
+            RunConfig::from_json(r#"{"preset": "ddpg", "actions": {"turn_commit_steps": 4}}"#)
+                .is_ok()
         );
         assert_eq!(
             field(r#"{"memory": {"stack_frames": 0}}"#),

@@ -339,11 +339,7 @@ impl<B: Body> Trainer<B> {
                 (Action::Discrete(a), [a.index() as f32, 0.0])
             }
             (Agent::Ddpg(_), PolicyOutputs::Actor(clean)) => {
-                let a = ddpg::explore(clean, exploration, &mut self.rng);
-                // self.frame is the newest frame of s_t.
-                let contact = self.config.actions.bumper_shield
-                    && fusion::shows_contact(self.frame.as_bytes(), &self.config.fusion);
-                let a = ddpg::shield_gas(a, contact);
+                let a = self.continuous_action(clean, exploration);
                 (Action::Continuous(a), [a.turn, a.gas])
             }
             _ => {
@@ -478,6 +474,30 @@ impl<B: Body> Trainer<B> {
                 .and_then(|(turn, left)| (left > 1).then_some((turn, left - 1)))
         };
         action
+    }
+
+    /// The DDPG's action: μ(s) plus the exploration noise (Algorithm 1, line 48), its gas closed
+    /// at a contact by the bumper shield, then held to the side of a committed turn when
+    /// `actions.turn_commit_steps` is above 1 (an action that mostly turns starts or renews the
+    /// commitment).
+    fn continuous_action(&mut self, clean: ContinuousAction, sigma: f32) -> ContinuousAction {
+        let a = ddpg::explore(clean, sigma, &mut self.rng);
+        // self.frame is the newest frame of s_t.
+        let contact = self.config.actions.bumper_shield
+            && fusion::shows_contact(self.frame.as_bytes(), &self.config.fusion);
+        let a = ddpg::shield_gas(a, contact);
+        let commit = self.config.actions.turn_commit_steps;
+        if commit <= 1 {
+            return a;
+        }
+        let a = ddpg::commit_turn(a, self.committed_turn.map(|(side, _)| side));
+        self.committed_turn = match ddpg::turn_side(a) {
+            Some(side) => Some((side, commit - 1)),
+            None => self
+                .committed_turn
+                .and_then(|(side, left)| (left > 1).then_some((side, left - 1))),
+        };
+        a
     }
 }
 

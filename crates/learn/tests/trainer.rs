@@ -99,6 +99,14 @@ fn a_resumed_run_with_committed_turns_continues_exactly() {
 }
 
 #[test]
+fn a_resumed_ddpg_run_with_committed_turns_continues_exactly() {
+    let mut config = small("explore-ddpg-visits", "simple");
+    config.actions.turn_commit_steps = 6;
+    config.ddpg.noise_sigma = 1.0;
+    resumes_exactly(config);
+}
+
+#[test]
 fn a_resumed_run_with_the_visit_band_continues_exactly() {
     // The band is drawn from the cells visited, which the checkpoint must carry even with the
     // novelty bonus off.
@@ -310,6 +318,61 @@ fn a_committed_turn_keeps_the_opposite_turn_closed_but_forward_open() {
     );
 }
 
+/// The side of each DDPG step that mostly turns (`None` for one that mostly drives) in a 300-step
+/// drive of `simple` whose actions are nearly uniform: noise of σ = 5 on the actor's output,
+/// clipped to the action's range.
+fn ddpg_turn_sides(turn_commit_steps: u32) -> Vec<Option<mdrl_core::DiscreteAction>> {
+    let mut config = small("explore-ddpg", "simple");
+    config.steps = 300;
+    config.ddpg.noise_sigma = 5.0;
+    config.actions.turn_commit_steps = turn_commit_steps;
+    drive_actions(config)
+        .into_iter()
+        .map(|action| match action {
+            mdrl_core::Action::Continuous(a) => mdrl_learn::ddpg::turn_side(a),
+            other => panic!("a DDPG run drove {other:?}"),
+        })
+        .collect()
+}
+
+/// The smallest number of steps from a step that turns in place to one that turns the other way.
+fn shortest_side_reversal(sides: &[Option<mdrl_core::DiscreteAction>]) -> Option<usize> {
+    let mut last: Option<(mdrl_core::DiscreteAction, usize)> = None;
+    let mut shortest: Option<usize> = None;
+    for (i, side) in sides.iter().enumerate() {
+        let Some(side) = *side else { continue };
+        if let Some((previous, at)) = last
+            && previous != side
+        {
+            shortest = Some(shortest.map_or(i - at, |s| s.min(i - at)));
+        }
+        last = Some((side, i));
+    }
+    shortest
+}
+
+#[test]
+fn a_committed_ddpg_turn_keeps_turning_in_place_to_its_side_but_leaves_driving_open() {
+    let free = ddpg_turn_sides(1);
+    assert_eq!(
+        shortest_side_reversal(&free),
+        Some(1),
+        "random continuous actions turn one way, then the other at once, somewhere"
+    );
+    let committed = ddpg_turn_sides(4);
+    assert_eq!(
+        shortest_side_reversal(&committed),
+        Some(4),
+        "the other side opens 4 steps after a turn in place, not before"
+    );
+    // Driving stays open: a turn in place is followed at once by a step that mostly drives.
+    assert!(
+        committed
+            .windows(2)
+            .any(|w| w[0].is_some() && w[1].is_none())
+    );
+}
+
 /// The lengths of the maximal runs of one turn (Left, Left, Left is one run of 3) in a drive.
 fn turn_run_lengths(config: RunConfig) -> Vec<usize> {
     let actions = drive_actions(config);
@@ -400,9 +463,15 @@ fn resumes_exactly(mut config: RunConfig) {
             "{a:?} vs {b:?}"
         );
     }
+    let n = config.memory.stack_frames;
+    let header = mdrl_learn::WeightsHeader {
+        algorithm: config.algorithm,
+        stack_frames: n,
+        ..header()
+    };
     let weights = |t: &Trainer<SimBody>| {
-        let policy = mdrl_learn::Policy::from_agent(t.agent(), header(), &device);
-        policy.act(&vec![0.5; 8 * 4800]).unwrap().1
+        let policy = mdrl_learn::Policy::from_agent(t.agent(), header.clone(), &device);
+        policy.act(&vec![0.5; n * 4800]).unwrap().1
     };
     assert_eq!(
         weights(&resumed),
