@@ -373,9 +373,10 @@ impl RunConfig {
     /// [`RunConfig::explore_ddpg_visits`] with its turns committed 4 steps, as the exploring
     /// DQN's are (`actions.turn_commit_steps`; for DDPG, `ddpg::commit_turn`): after a step
     /// that mostly turns, a step that mostly turns the other way is driven towards the same
-    /// side. Driven this way at evaluation time in the development world, the weights of all
-    /// four `explore-ddpg-visits` runs stopped turning in place (docs/DECISIONS.md, "The
-    /// continuous turn commitment"). Everything else is `explore-ddpg-visits`'.
+    /// side. Driven this way at evaluation time in the development world, the weights of the
+    /// four `explore-ddpg-visits` runs that do not circle stopped turning in place
+    /// (docs/DECISIONS.md, "The continuous turn commitment"). Everything else is
+    /// `explore-ddpg-visits`'.
     pub fn explore_ddpg_commit() -> Self {
         let visits = Self::explore_ddpg_visits();
         Self {
