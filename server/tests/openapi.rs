@@ -178,9 +178,13 @@ fn verdict(config: &Value, path: &str, value: f64, integer: bool) -> Result<(), 
 fn every_run_config_field_is_documented_with_the_bounds_validation_holds() {
     let doc = mdrl_server::routes::openapi::openapi();
     let mut checked_bounds = 0;
-    // DQN's fields are validated in a DQN config and DDPG's in a DDPG one; both presets have one
-    // frame a state, so the largest batch stays under the batch byte limit.
-    for (preset, skip) in [("dqn-n1", "ddpg."), ("ddpg", "dqn.")] {
+    // DQN's fields are validated in a DQN config and DDPG's in a DDPG one (the turn hold, DQN's
+    // only, too); both presets have one frame a state, so the largest batch stays under the
+    // batch byte limit.
+    for (preset, skip) in [
+        ("dqn-n1", &["ddpg."][..]),
+        ("ddpg", &["dqn.", "actions.turn_hold_steps"][..]),
+    ] {
         let config = serde_json::to_value(mdrl_learn::RunConfig::preset(preset).unwrap()).unwrap();
         let mut fields = Vec::new();
         leaves("", &config, &mut fields);
@@ -188,7 +192,7 @@ fn every_run_config_field_is_documented_with_the_bounds_validation_holds() {
         for (path, value) in fields {
             let schema = field_schema(&doc, &path)
                 .unwrap_or_else(|| panic!("{path} is missing from the document"));
-            if path.starts_with(skip) || !value.is_number() {
+            if skip.iter().any(|s| path.starts_with(s)) || !value.is_number() {
                 continue;
             }
             let integer = schema["type"] == "integer";
