@@ -386,7 +386,7 @@ pub fn shield_gas(action: ContinuousAction, contact: bool) -> ContinuousAction {
 /// turn outweighs the gas), as a discrete Left or Right turns in place. An action that mostly
 /// drives commits to nothing, whatever its steering.
 pub fn turn_side(action: ContinuousAction) -> Option<DiscreteAction> {
-    if !action.is_turning() || action.turn == 0.0 {
+    if !action.is_turning() {
         None
     } else if action.turn > 0.0 {
         Some(DiscreteAction::Left)

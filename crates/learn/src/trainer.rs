@@ -467,12 +467,11 @@ impl<B: Body> Trainer<B> {
         if action.is_turning() && hold > 1 {
             self.held_turn = Some((action, hold - 1));
         }
-        self.committed_turn = if action.is_turning() && commit > 1 {
-            Some((action, commit - 1))
-        } else {
-            self.committed_turn
-                .and_then(|(turn, left)| (left > 1).then_some((turn, left - 1)))
-        };
+        self.committed_turn = next_commitment(
+            self.committed_turn,
+            action.is_turning().then_some(action),
+            commit,
+        );
         action
     }
 
@@ -491,13 +490,22 @@ impl<B: Body> Trainer<B> {
             return a;
         }
         let a = ddpg::commit_turn(a, self.committed_turn.map(|(side, _)| side));
-        self.committed_turn = match ddpg::turn_side(a) {
-            Some(side) => Some((side, commit - 1)),
-            None => self
-                .committed_turn
-                .and_then(|(side, left)| (left > 1).then_some((side, left - 1))),
-        };
+        self.committed_turn = next_commitment(self.committed_turn, ddpg::turn_side(a), commit);
         a
+    }
+}
+
+/// The turn commitment after a step (`actions.turn_commit_steps`, DQN and DDPG alike): a step
+/// that turned to a side (`turned`) commits to it for `commit` steps, itself included; any other
+/// step uses up one step of the current commitment.
+fn next_commitment(
+    current: Option<(DiscreteAction, u32)>,
+    turned: Option<DiscreteAction>,
+    commit: u32,
+) -> Option<(DiscreteAction, u32)> {
+    match turned {
+        Some(side) if commit > 1 => Some((side, commit - 1)),
+        _ => current.and_then(|(side, left)| (left > 1).then_some((side, left - 1))),
     }
 }
 
