@@ -11,8 +11,8 @@
 # tests, Slurm) run in the foreground; the set-up, then the browser's checks
 # (scripts/test_browser.sh: wasm tests, the bundles), run beside them at a lower priority, in a
 # target dir of their own (cargo locks a target dir while it builds). Alone, the installs wait
-# on the network, running tests leave about a third of the cores idle, and the bundles'
-# link-time optimisation runs on one core (docs/BENCHMARKS.md, CI). The end-to-end test, which
+# on the network, running tests leave about a third of the cores idle, and burn-flex, built in
+# one codegen unit for the bundles, holds one core for minutes (docs/BENCHMARKS.md, CI). The end-to-end test, which
 # needs both lanes, runs last.
 set -euo pipefail
 cd "$(dirname "$0")/.."
