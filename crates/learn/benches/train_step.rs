@@ -197,9 +197,11 @@ fn main() {
             dqn.set_split(true);
         }
         let online = dqn.online().valid();
-        let mut target = dqn.target().clone();
+        let mut target = Some(dqn.target().valid());
         time("  of which: soft target update (DQN)", steps, || {
-            target = mdrl_learn::soft_update::soft_update(target.clone(), &online, 0.005);
+            let blended =
+                mdrl_learn::soft_update::soft_update(target.take().unwrap(), &online, 0.005);
+            target = Some(blended);
         });
         let state = vec![0.5f32; n * FRAME_LEN];
         let ms = time("DQN act (batch 1, n = 8)", steps * 10, || {

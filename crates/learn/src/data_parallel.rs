@@ -20,6 +20,8 @@ use burn::module::{Module, ModuleMapper, ModuleVisitor, Param};
 use burn::optim::GradientsParams;
 use burn::prelude::Tensor;
 
+use crate::fused_blend::blend;
+
 /// How an agent runs its updates: as one pass over the whole batch (the backend's own
 /// parallelism: libtorch, a GPU), or as two half-batch passes at once (flex on the CPU).
 #[derive(Clone)]
@@ -122,8 +124,14 @@ pub fn fresh_leaves<M: Module>(module: &M) -> M {
 }
 
 /// Adds the gradients of one part, scaled by its weight, into a sum.
+///
+/// The first part's gradients are kept unscaled, with their weight pending, so that the sum of
+/// two parts is one pass over each parameter: (g₁·w₁) + (g₂·w₂) ([`blend`]).
 struct AddScaled<'a> {
     sum: &'a mut GradientsParams,
+    /// The weight the sum still has to be multiplied by: the first part's, until a second is
+    /// added.
+    pending: f32,
     part: &'a GradientsParams,
     weight: f32,
 }
@@ -131,9 +139,8 @@ struct AddScaled<'a> {
 impl ModuleVisitor for AddScaled<'_> {
     fn visit_float<const D: usize>(&mut self, param: &Param<Tensor<D>>) {
         if let Some(grad) = self.part.get::<D>(param.id) {
-            let grad = grad.mul_scalar(self.weight);
             let total = match self.sum.remove::<D>(param.id) {
-                Some(sum) => sum + grad,
+                Some(sum) => blend(sum, self.pending, &grad, self.weight),
                 None => grad,
             };
             self.sum.register::<D>(param.id, total);
@@ -141,28 +148,51 @@ impl ModuleVisitor for AddScaled<'_> {
     }
 }
 
+/// Multiplies every gradient of the sum by its pending weight (a sum of one part).
+struct Scale<'a> {
+    sum: &'a mut GradientsParams,
+    weight: f32,
+}
+
+impl ModuleVisitor for Scale<'_> {
+    fn visit_float<const D: usize>(&mut self, param: &Param<Tensor<D>>) {
+        if let Some(grad) = self.sum.remove::<D>(param.id) {
+            self.sum
+                .register::<D>(param.id, grad.mul_scalar(self.weight));
+        }
+    }
+}
+
 /// Σ weight × gradient over `parts`, in their order, for `module`'s parameters. A mean loss over
 /// the whole batch has the gradient Σ (rows of the part / rows) × the part's mean-loss gradient.
+/// Each element is (g₁·w₁) + (g₂·w₂) (+ g₃·w₃ …, each sum times an exact 1), as the tensor
+/// operations would give it.
 pub fn weighted_sum<M: Module>(module: &M, parts: Vec<(f32, GradientsParams)>) -> GradientsParams {
     let mut parts = parts.into_iter();
-    let Some((weight, first)) = parts.next() else {
+    let Some((first_weight, first)) = parts.next() else {
         return GradientsParams::new();
     };
-    if weight == 1.0 && parts.len() == 0 {
-        return first;
+    if parts.len() == 0 {
+        if first_weight == 1.0 {
+            return first;
+        }
+        let mut sum = first;
+        module.visit(&mut Scale {
+            sum: &mut sum,
+            weight: first_weight,
+        });
+        return sum;
     }
-    let mut sum = GradientsParams::new();
-    module.visit(&mut AddScaled {
-        sum: &mut sum,
-        part: &first,
-        weight,
-    });
+    let mut sum = first;
+    let mut pending = first_weight;
     for (weight, part) in parts {
         module.visit(&mut AddScaled {
             sum: &mut sum,
+            pending,
             part: &part,
             weight,
         });
+        pending = 1.0;
     }
     sum
 }

@@ -241,11 +241,13 @@ impl DdpgAgent {
                 .collect(),
         );
         clip_by_global_norm(&self.critic, &mut grads, self.config.max_grad_norm);
-        self.critic = self.critic_optimizer.step(
-            self.config.critic_learning_rate,
-            self.critic.clone(),
-            grads,
-        );
+        // The optimisers and the soft updates write the weights in place when nothing else
+        // holds their buffers, so each gets the net itself, not a clone of it (a clone would
+        // make flex copy every buffer first); a net of other buffers stands in meanwhile.
+        let critic = std::mem::replace(&mut self.critic, self.critic_target.clone());
+        self.critic = self
+            .critic_optimizer
+            .step(self.config.critic_learning_rate, critic, grads);
 
         // Actor: ascend Q(s, μ(s)) (eq. 4). The critic's weights are held fixed (a plain copy), so
         // the gradient reaches only the actor, through the action.
@@ -282,16 +284,15 @@ impl DdpgAgent {
                 .collect(),
         );
         clip_by_global_norm(&self.actor, &mut grads, self.config.max_grad_norm);
-        self.actor =
-            self.actor_optimizer
-                .step(self.config.actor_learning_rate, self.actor.clone(), grads);
+        let actor = std::mem::replace(&mut self.actor, self.actor_target.clone());
+        self.actor = self
+            .actor_optimizer
+            .step(self.config.actor_learning_rate, actor, grads);
 
-        self.actor_target = soft_update(
-            self.actor_target.clone(),
-            &self.actor.valid(),
-            self.config.tau,
-        );
-        self.critic_target = soft_update(self.critic_target.clone(), &critic, self.config.tau);
+        let actor_target = std::mem::replace(&mut self.actor_target, self.actor.valid());
+        self.actor_target = soft_update(actor_target, &self.actor.valid(), self.config.tau);
+        let critic_target = std::mem::replace(&mut self.critic_target, critic.clone());
+        self.critic_target = soft_update(critic_target, &critic, self.config.tau);
         (critic_loss_value, actor_loss_value)
     }
 

@@ -284,10 +284,15 @@ impl DqnAgent {
                 .collect(),
         );
         clip_by_global_norm(&self.online, &mut grads, self.config.max_grad_norm);
+        // The optimiser and the soft update write the weights in place when nothing else holds
+        // their buffers, so each gets the net itself, not a clone of it (a clone would make
+        // flex copy every buffer first); a net of other buffers stands in meanwhile.
+        let online = std::mem::replace(&mut self.online, self.target.clone());
         self.online = self
             .optimizer
-            .step(self.config.learning_rate, self.online.clone(), grads);
-        self.target = soft_update(self.target.clone(), &self.online.valid(), self.config.tau);
+            .step(self.config.learning_rate, online, grads);
+        let target = std::mem::replace(&mut self.target, self.online.valid());
+        self.target = soft_update(target, &self.online.valid(), self.config.tau);
         loss_value
     }
 

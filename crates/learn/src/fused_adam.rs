@@ -13,12 +13,12 @@
 //! Adam load here and the other way round. On other backends (libtorch, wgpu) each step is
 //! burn's own Adam.
 
-use burn::backend::{BackendTensor, DType, DispatchTensor, DispatchTensorKind};
 use burn::optim::{
     Adam, AdamConfig, AdamState, AdaptiveMomentumState, LearningRate, ModuleOptimizer, Optimizer,
 };
 use burn::tensor::{Device, Tensor};
-use burn_flex::FlexTensor;
+
+use crate::flex_view::{back, flex_f32};
 
 /// β₁, the first moment's decay.
 const BETA_1: f32 = 0.9;
@@ -129,45 +129,6 @@ fn adam_slices(p: &mut [f32], g: &[f32], m: &mut [f32], v: &mut [f32], k: StepFa
         .zip(v.chunks_mut(CHUNK))
         .enumerate()
         .for_each(|(i, ((p, m), v))| chunk(i, p, m, v));
-}
-
-/// The flex `f32` tensor inside `tensor`, contiguous, with what rebuilds the tensor around it;
-/// `Err(tensor)` for any other tensor.
-fn flex_f32<const D: usize>(
-    tensor: Tensor<D>,
-) -> Result<(FlexTensor, impl FnOnce(FlexTensor) -> Tensor<D>), Box<Tensor<D>>> {
-    let dispatch = tensor.into_dispatch();
-    match dispatch.kind {
-        DispatchTensorKind::Flex(BackendTensor::Float(inner)) if inner.dtype() == DType::F32 => {
-            let autodiff = dispatch.autodiff;
-            let inner = if inner.as_slice::<f32>().is_some() {
-                inner
-            } else {
-                inner.to_contiguous()
-            };
-            let rebuild = move |inner: FlexTensor| {
-                Tensor::from_dispatch(DispatchTensor {
-                    kind: DispatchTensorKind::Flex(BackendTensor::Float(inner)),
-                    autodiff,
-                })
-            };
-            Ok((inner, rebuild))
-        }
-        kind => Err(Box::new(Tensor::from_dispatch(DispatchTensor {
-            kind,
-            autodiff: dispatch.autodiff,
-        }))),
-    }
-}
-
-/// The tensor [`flex_f32`] took apart, whole again.
-fn back<const D: usize, F: FnOnce(FlexTensor) -> Tensor<D>>(
-    part: Result<(FlexTensor, F), Box<Tensor<D>>>,
-) -> Tensor<D> {
-    match part {
-        Ok((inner, rebuild)) => rebuild(inner),
-        Err(tensor) => *tensor,
-    }
 }
 
 impl Optimizer for FusedAdam {

@@ -13,7 +13,9 @@ pub mod data_parallel;
 pub mod ddpg;
 pub mod dqn;
 pub mod fast_conv;
+mod flex_view;
 pub mod fused_adam;
+pub mod fused_blend;
 pub mod grad_clip;
 pub mod init;
 #[cfg(feature = "fs")]

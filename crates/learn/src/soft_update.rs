@@ -5,6 +5,8 @@ use std::collections::HashMap;
 use burn::module::{Module, ModuleMapper, ModuleVisitor, Param};
 use burn::tensor::Tensor;
 
+use crate::fused_blend::blend;
+
 /// Collects every float parameter by its path (`trunk.conv1.weight`), flattened.
 #[derive(Default)]
 struct Collect {
@@ -50,13 +52,15 @@ impl ModuleMapper for Blend<'_> {
         let tau = self.tau;
         param.map(|target| {
             let online: Tensor<D> = online.reshape(target.shape());
-            target.mul_scalar(1.0 - tau) + online.mul_scalar(tau)
+            blend(target, 1.0 - tau, &online, tau)
         })
     }
 }
 
-/// θ′ ← τθ + (1 − τ)θ′. `online` should be a plain (non-autodiff) view, e.g. `net.valid()`,
-/// so no autodiff graph reaches the target.
+/// θ′ ← τθ + (1 − τ)θ′, each parameter in one pass ([`blend`]), in place in the target's
+/// buffers when `target` is their only holder (so pass it by value, not a clone of a net that is
+/// kept). `online` should be a plain (non-autodiff) view, e.g. `net.valid()`, so no autodiff
+/// graph reaches the target.
 pub fn soft_update<M: Module>(target: M, online: &M, tau: f32) -> M {
     let mut collect = Collect::default();
     online.visit(&mut collect);
