@@ -178,3 +178,51 @@ fn pin_spec(path: &Path, spec: &SweepSpec, dir: &Path) -> Result<(), String> {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Every sweep file the repository ships parses and passes the checks `mdrl sweep` makes
+    /// before it trains (its worlds load too), is named after its file, and is listed in
+    /// `sweeps/ORDER`, the order of docs/RESULTS.md. A sweep file broken by a change to a
+    /// preset or a config field would otherwise be found only when someone runs it.
+    #[test]
+    fn every_shipped_sweep_file_is_valid_named_and_ordered() {
+        let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("sweeps");
+        let order = std::fs::read_to_string(dir.join("ORDER")).expect("sweeps/ORDER");
+        let ordered: Vec<&str> = order.lines().map(str::trim).collect();
+        let mut files: Vec<PathBuf> = std::fs::read_dir(&dir)
+            .expect("sweeps/")
+            .map(|entry| entry.expect("a directory entry").path())
+            .filter(|path| path.extension().is_some_and(|e| e == "json"))
+            .collect();
+        files.sort();
+        assert!(files.len() >= 5, "the sweep files: {files:?}");
+        // Relative world paths (worlds/dev/office.json) are the repository's.
+        let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+        for path in files {
+            let spec = parse_spec(&path, |world| {
+                let world = if world.contains('/') {
+                    root.join(world).to_string_lossy().into_owned()
+                } else {
+                    world.to_string()
+                };
+                world_arg::resolve(&world).map(drop)
+            })
+            .unwrap_or_else(|e| panic!("{e}"));
+            let stem = path.file_stem().unwrap().to_string_lossy();
+            assert_eq!(
+                spec.name,
+                stem,
+                "{}: the name is the file's",
+                path.display()
+            );
+            assert!(
+                ordered.contains(&spec.name.as_str()),
+                "{} is not in sweeps/ORDER",
+                spec.name
+            );
+        }
+    }
+}
