@@ -1,5 +1,5 @@
 //! The shipped weights (`web/models/`): each decodes into the current networks (a file made by
-//! an older network fails here, so a stale model cannot reach the page), and the shipped DQN
+//! an older network fails here, so a stale model cannot reach the page), and each shipped model
 //! beats a random policy on coverage and on collisions in `simple` over a fixed seeded run.
 #![cfg(not(target_arch = "wasm32"))]
 
@@ -9,7 +9,8 @@ use mdrl_sim::{SimBody, SimConfig, shipped};
 use mdrl_web::Viewer;
 
 const STEPS: u64 = 2_000;
-/// Not the seed the DQN checkpoint was chosen with (7), so the test does not grade its own pick.
+/// Not a seed the checkpoints were chosen with (the sweeps' validation seeds 901 and 902), so the
+/// test does not grade its own pick.
 const SEED: u64 = 3;
 
 fn model(name: &str) -> Policy {
@@ -39,10 +40,11 @@ fn every_shipped_model_decodes_into_the_current_networks() {
     }
 }
 
-#[test]
-fn the_shipped_dqn_covers_more_of_simple_than_a_random_policy_and_collides_less() {
+/// Drives `model` in `simple` for [`STEPS`] steps in the page's viewer, and a random policy on
+/// the same seed: the model must cover more floor and collide less.
+fn covers_more_than_random_and_collides_less(model_file: &str, what: &str) {
     let world = shipped::world("simple").unwrap().unwrap();
-    let mut viewer = Viewer::from_parts(world.clone(), model("dqn-n8-simple.mdrl"), SEED).unwrap();
+    let mut viewer = Viewer::from_parts(world.clone(), model(model_file), SEED).unwrap();
     for k in 0..STEPS {
         viewer.step_at(k as f64 * 0.2).unwrap();
     }
@@ -63,13 +65,25 @@ fn the_shipped_dqn_covers_more_of_simple_than_a_random_policy_and_collides_less(
     let random = body.coverage().fraction();
     assert!(
         learnt > random,
-        "the shipped DQN covered {:.1} % of simple, a random policy {:.1} %",
+        "the shipped {what} covered {:.1} % of simple, a random policy {:.1} %",
         100.0 * learnt,
         100.0 * random
     );
     let random_collisions = body.stats().collisions;
     assert!(
         learnt_collisions < random_collisions,
-        "the shipped DQN collided {learnt_collisions} times, a random policy {random_collisions}"
+        "the shipped {what} collided {learnt_collisions} times, a random policy {random_collisions}"
     );
+}
+
+#[test]
+fn the_shipped_dqn_covers_more_of_simple_than_a_random_policy_and_collides_less() {
+    covers_more_than_random_and_collides_less("dqn-n8-simple.mdrl", "DQN");
+}
+
+/// The shipped DDPG is an exploring one: the early file it replaced circled on 1.1 % of the
+/// floor and would fail here.
+#[test]
+fn the_shipped_ddpg_covers_more_of_simple_than_a_random_policy_and_collides_less() {
+    covers_more_than_random_and_collides_less("ddpg-simple.mdrl", "DDPG");
 }
