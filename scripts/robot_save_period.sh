@@ -29,7 +29,7 @@ ready=$(grep -m1 '"ready"' "$work/emulate.log")
 field() { python3 -c "import json,sys; print(json.loads(sys.argv[1])[sys.argv[2]])" "$ready" "$1"; }
 
 "$mdrl" robot --kobuki "$(field kobuki)" --ranges "$(field ranges)" --depth "$(field depth)" \
-  --depth-size "$(field depth_size)" --weights web/models/dqn-n8-simple.mdrl --learn \
+  --depth-size "$(field depth_size)" --weights web/models/dqn-simple.mdrl --learn \
   --checkpoint-every "$every" --steps "$steps" --data "$work/data" > "$work/robot.log" 2> /dev/null
 echo quit >&3
 

@@ -20,9 +20,9 @@ const MDRL: &str = env!("CARGO_BIN_EXE_mdrl");
 /// Long enough for a loaded 2-core machine; a test that waits this long has failed.
 const DEADLINE: Duration = Duration::from_secs(180);
 
-/// The shipped DQN (n = 8) that the page shows: what a user puts on the robot first.
+/// The shipped DQN that the page shows: what a user puts on the robot first.
 fn shipped_weights() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("web/models/dqn-n8-simple.mdrl")
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("web/models/dqn-simple.mdrl")
 }
 
 /// Weights for the learning tests to start from: a short seeded run with n = 1, which learns

@@ -296,7 +296,7 @@ fn a_weights_file_with_any_byte_changed_is_refused_naming_it() {
     // anything drives, naming the flag and the file.
     let tmp = TempDir::new("weights-damaged");
     let shipped = std::fs::read(
-        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("web/models/dqn-n8-simple.mdrl"),
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("web/models/dqn-simple.mdrl"),
     )
     .unwrap();
     let damaged = tmp.0.join("damaged.mdrl");
@@ -335,7 +335,7 @@ fn eval_can_drive_weights_with_another_action_choice_and_says_so() {
     // The shipped DQN with its turns held 5 steps: every run of one turn is whole holds.
     let tmp = TempDir::new("eval-choice");
     let weights =
-        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("web/models/dqn-n8-simple.mdrl");
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("web/models/dqn-simple.mdrl");
     let weights = weights.to_str().unwrap();
     let trace = tmp.0.join("trace.jsonl");
     let line = ok(&[
@@ -417,7 +417,7 @@ fn eval_can_drive_weights_with_another_action_choice_and_says_so() {
 #[test]
 fn a_negative_depth_size_is_refused_naming_the_flag_not_taken_for_another_flag() {
     let weights =
-        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("web/models/dqn-n8-simple.mdrl");
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("web/models/dqn-simple.mdrl");
     let line = refused_robot(&[
         "--depth-size",
         "-80x60",

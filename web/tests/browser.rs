@@ -9,7 +9,7 @@ use wasm_bindgen_test::{wasm_bindgen_test, wasm_bindgen_test_configure};
 
 wasm_bindgen_test_configure!(run_in_browser);
 
-const SHIPPED_DQN: &[u8] = include_bytes!("../models/dqn-n8-simple.mdrl");
+const SHIPPED_DQN: &[u8] = include_bytes!("../models/dqn-simple.mdrl");
 const SIMPLE: &str = include_str!("../../worlds/simple.json");
 
 #[wasm_bindgen_test]
@@ -26,7 +26,10 @@ fn the_golden_digest_holds_in_the_browser() {
 #[wasm_bindgen_test]
 fn the_shipped_policy_loads_and_acts_in_the_browser() {
     let mut viewer = Viewer::new(SIMPLE, SHIPPED_DQN, 7).expect("the shipped weights load");
-    assert_eq!(viewer.stack_frames(), 8);
+    // The viewer stacks as many frames as the file says its network takes (n = 1 for the
+    // shipped DQN, web/models/README.md).
+    let header = mdrl_learn::Policy::read_header(SHIPPED_DQN).expect("the shipped header");
+    assert_eq!(viewer.stack_frames(), header.stack_frames);
     for k in 0..20 {
         viewer.step(f64::from(k) * 200.0).expect("a step");
     }

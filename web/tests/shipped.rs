@@ -21,11 +21,13 @@ fn model(name: &str) -> Policy {
 
 #[test]
 fn every_shipped_model_decodes_into_the_current_networks() {
-    let dqn = model("dqn-n8-simple.mdrl");
+    // The shipped DQN is the best exploring preset's, explore-dqn-visits-n1 (web/models/README.md).
+    let dqn = model("dqn-simple.mdrl");
     assert_eq!(
         (dqn.header.algorithm, dqn.stack_frames()),
-        (Algorithm::Dqn, 8)
+        (Algorithm::Dqn, 1)
     );
+    assert_eq!(dqn.header.preset, "explore-dqn-visits-n1");
     let ddpg = model("ddpg-simple.mdrl");
     assert_eq!(
         (ddpg.header.algorithm, ddpg.stack_frames()),
@@ -78,7 +80,7 @@ fn covers_more_than_random_and_collides_less(model_file: &str, what: &str) {
 
 #[test]
 fn the_shipped_dqn_covers_more_of_simple_than_a_random_policy_and_collides_less() {
-    covers_more_than_random_and_collides_less("dqn-n8-simple.mdrl", "DQN");
+    covers_more_than_random_and_collides_less("dqn-simple.mdrl", "DQN");
 }
 
 /// The shipped DDPG is an exploring one: the early file it replaced circled on 1.1 % of the
