@@ -65,11 +65,16 @@ fn the_kobuki_link_sends_every_20_ms_over_a_pseudo_terminal() {
     assert!(intervals.len() > 150, "{} commands in 4 s", intervals.len());
     intervals.sort_by(f64::total_cmp);
     let median = intervals[intervals.len() / 2];
+    let p90 = intervals[intervals.len() * 9 / 10];
     let p99 = intervals[intervals.len() * 99 / 100];
     eprintln!(
-        "command intervals: median {median:.2} ms, p99 {p99:.2} ms, max {:.2} ms",
+        "command intervals: median {median:.2} ms, p90 {p90:.2} ms, p99 {p99:.2} ms, max {:.2} ms",
         intervals[intervals.len() - 1]
     );
     assert!((median - 20.0).abs() <= 2.0, "median {median:.2} ms");
-    assert!(p99 <= 30.0, "p99 {p99:.2} ms (median {median:.2})");
+    // Sends that waited on reads went out every 20 or 30 ms, which puts the 90th percentile at
+    // 30 ms. The last percent is left to the scheduler: with the browser build beside this test
+    // (scripts/test.sh) one run saw p99 at 96 ms and a 592 ms gap, a thread descheduled, not a
+    // link that waits.
+    assert!(p90 <= 25.0, "p90 {p90:.2} ms (median {median:.2})");
 }
