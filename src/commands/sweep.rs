@@ -189,28 +189,20 @@ mod tests {
     /// preset or a config field would otherwise be found only when someone runs it.
     #[test]
     fn every_shipped_sweep_file_is_valid_named_and_ordered() {
-        let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("sweeps");
+        let dir = Path::new("sweeps");
         let order = std::fs::read_to_string(dir.join("ORDER")).expect("sweeps/ORDER");
         let ordered: Vec<&str> = order.lines().map(str::trim).collect();
-        let mut files: Vec<PathBuf> = std::fs::read_dir(&dir)
+        let mut files: Vec<PathBuf> = std::fs::read_dir(dir)
             .expect("sweeps/")
             .map(|entry| entry.expect("a directory entry").path())
             .filter(|path| path.extension().is_some_and(|e| e == "json"))
             .collect();
         files.sort();
         assert!(files.len() >= 5, "the sweep files: {files:?}");
-        // Relative world paths (worlds/dev/office.json) are the repository's.
-        let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+        // `read_spec` is what `mdrl sweep` calls; cargo runs this test in the package root, the
+        // directory the files' relative world paths (worlds/dev/office.json) are written from.
         for path in files {
-            let spec = parse_spec(&path, |world| {
-                let world = if world.contains('/') {
-                    root.join(world).to_string_lossy().into_owned()
-                } else {
-                    world.to_string()
-                };
-                world_arg::resolve(&world).map(drop)
-            })
-            .unwrap_or_else(|e| panic!("{e}"));
+            let spec = read_spec(&path).unwrap_or_else(|e| panic!("{e}"));
             let stem = path.file_stem().unwrap().to_string_lossy();
             assert_eq!(
                 spec.name,

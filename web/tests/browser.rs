@@ -26,10 +26,8 @@ fn the_golden_digest_holds_in_the_browser() {
 #[wasm_bindgen_test]
 fn the_shipped_policy_loads_and_acts_in_the_browser() {
     let mut viewer = Viewer::new(SIMPLE, SHIPPED_DQN, 7).expect("the shipped weights load");
-    // The viewer stacks as many frames as the file says its network takes (n = 1 for the
-    // shipped DQN, web/models/README.md).
-    let header = mdrl_learn::Policy::read_header(SHIPPED_DQN).expect("the shipped header");
-    assert_eq!(viewer.stack_frames(), header.stack_frames);
+    // The shipped DQN stacks one frame (explore-dqn-visits-n1, web/models/README.md).
+    assert_eq!(viewer.stack_frames(), 1);
     for k in 0..20 {
         viewer.step(f64::from(k) * 200.0).expect("a step");
     }

@@ -72,8 +72,8 @@ fn the_kobuki_link_sends_every_20_ms_over_a_pseudo_terminal() {
         intervals[intervals.len() - 1]
     );
     assert!((median - 20.0).abs() <= 2.0, "median {median:.2} ms");
-    // Sends that waited on reads went out every 20 or 30 ms, which puts the 90th percentile at
-    // 30 ms. The last percent is left to the scheduler: with the browser build beside this test
+    // Sends that waited on reads went out every 20 or 30 ms; where more than a tenth of the
+    // intervals are 30 ms, the 90th percentile is 30 ms. The last percent is left to the scheduler: with the browser build beside this test
     // (scripts/test.sh) one run saw p99 at 96 ms and a 592 ms gap, a thread descheduled, not a
     // link that waits.
     assert!(p90 <= 25.0, "p90 {p90:.2} ms (median {median:.2})");
