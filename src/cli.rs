@@ -388,6 +388,11 @@ pub struct EvalArgs {
     /// (`actions.bumper_shield`), `on` or `off`, instead of the weights' own setting.
     #[arg(long, value_name = "on|off", value_parser = parse_on_off)]
     pub bumper_shield: Option<bool>,
+    /// Drive with the visit band and the novelty bonus counting a cell as visited for this
+    /// many steps after the body left it, instead of the weights' own window
+    /// (`reward.novelty_window_steps`); 0: for the whole drive.
+    #[arg(long, value_name = "STEPS", allow_negative_numbers = true)]
+    pub visit_window_steps: Option<u64>,
 }
 
 fn parse_on_off(text: &str) -> Result<bool, String> {

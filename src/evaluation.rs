@@ -7,7 +7,7 @@ use mdrl_core::{
     Action, ActionConfig, BaselineAgent, BaselinePolicy, Body, Frame, FusionConfig, RawSensors,
     RewardConfig, fusion, reward,
 };
-use mdrl_learn::{Algorithm, Policy, Trainer, cpu_device};
+use mdrl_learn::{Algorithm, Policy, RunConfig, Trainer, cpu_device};
 use mdrl_sim::{SimBody, SimConfig, World};
 use serde::{Deserialize, Serialize};
 
@@ -56,9 +56,10 @@ pub struct LearntRun {
     pub choice: ChoiceOverride,
 }
 
-/// Action-choice options (`actions.turn_hold_steps`, `turn_commit_steps`, `bumper_shield`) to
-/// run trained weights with instead of the ones they were trained with: to see what each does
-/// to a policy without training it again. `None` keeps the weights' own.
+/// Action-choice options (`actions.turn_hold_steps`, `turn_commit_steps`, `bumper_shield`),
+/// and how long the visit band remembers a cell (`reward.novelty_window_steps`), to run trained
+/// weights with instead of the ones they were trained with: to see what each does to a policy
+/// without training it again. `None` keeps the weights' own.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize)]
 pub struct ChoiceOverride {
     /// `actions.turn_hold_steps`.
@@ -67,6 +68,12 @@ pub struct ChoiceOverride {
     pub turn_commit_steps: Option<u32>,
     /// `actions.bumper_shield`.
     pub bumper_shield: Option<bool>,
+    /// `reward.novelty_window_steps`: the window of the visit memory that the visit band draws
+    /// and the novelty bonus pays from (0: a cell stays visited for the whole drive). Training
+    /// needs a window, because a run that is never reset covers its room over and over; a drive
+    /// through a new room does not, and with the training window the band shows floor the body
+    /// covered more than a window ago as new again.
+    pub visit_window_steps: Option<u64>,
 }
 
 impl ChoiceOverride {
@@ -75,15 +82,18 @@ impl ChoiceOverride {
         *self == Self::default()
     }
 
-    fn apply(&self, actions: &mut mdrl_core::ActionConfig) {
+    fn apply(&self, config: &mut RunConfig) {
         if let Some(steps) = self.turn_hold_steps {
-            actions.turn_hold_steps = steps;
+            config.actions.turn_hold_steps = steps;
         }
         if let Some(steps) = self.turn_commit_steps {
-            actions.turn_commit_steps = steps;
+            config.actions.turn_commit_steps = steps;
         }
         if let Some(on) = self.bumper_shield {
-            actions.bumper_shield = on;
+            config.actions.bumper_shield = on;
+        }
+        if let Some(steps) = self.visit_window_steps {
+            config.reward.novelty_window_steps = steps;
         }
     }
 }
@@ -94,6 +104,7 @@ fn flag_of(field: &str) -> &'static str {
         "actions.turn_hold_steps" => "--turn-hold-steps",
         "actions.turn_commit_steps" => "--turn-commit-steps",
         "actions.bumper_shield" => "--bumper-shield",
+        "reward.novelty_window_steps" => "--visit-window-steps",
         _ => "--epsilon",
     }
 }
@@ -156,7 +167,7 @@ pub fn evaluate_policy_traced(
     config.dqn.epsilon_start = exploration;
     config.dqn.epsilon_end = exploration;
     config.ddpg.noise_sigma = exploration;
-    run.choice.apply(&mut config.actions);
+    run.choice.apply(&mut config);
     config
         .validate()
         .map_err(|e| format!("{}: {e}", flag_of(&e.field)))?;

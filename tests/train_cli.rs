@@ -415,6 +415,56 @@ fn eval_can_drive_weights_with_another_action_choice_and_says_so() {
 }
 
 #[test]
+fn the_visit_window_of_a_drive_can_be_set_and_changes_what_the_band_shows() {
+    // The shipped DQN draws the visit band, trained with a window of 1,000 steps. Held for one
+    // step, nearly every cell is new again by the time the body looks at it; held for the whole
+    // drive (0), only floor never entered is. The band the policy sees differs, so the drives
+    // do: if the flag were ignored, the two would be the same drive.
+    let tmp = TempDir::new("eval-visit-window");
+    let weights =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("web/models/dqn-simple.mdrl");
+    let weights = weights.to_str().unwrap();
+    let drive = |window: &str| {
+        let trace = tmp.0.join(format!("trace-{window}.jsonl"));
+        let line = ok(&[
+            "eval",
+            "--weights",
+            weights,
+            "--world",
+            "simple",
+            "--steps",
+            "600",
+            "--seed",
+            "3",
+            "--visit-window-steps",
+            window,
+            "--json",
+            "--trace",
+            trace.to_str().unwrap(),
+        ]);
+        let summary: serde_json::Value = serde_json::from_str(line.trim()).unwrap();
+        assert_eq!(
+            summary["choice_override"]["visit_window_steps"].to_string(),
+            window,
+            "{summary}"
+        );
+        std::fs::read_to_string(&trace)
+            .unwrap()
+            .lines()
+            .map(|l| serde_json::from_str::<serde_json::Value>(l).unwrap()["action"].clone())
+            .collect::<Vec<_>>()
+    };
+    let whole_drive = drive("0");
+    let one_step = drive("1");
+    assert_eq!(whole_drive.len(), 600);
+    assert_ne!(whole_drive, one_step);
+    assert!(
+        refused(&["eval", "--weights", weights, "--visit-window-steps", "-5"])
+            .contains("--visit-window-steps")
+    );
+}
+
+#[test]
 fn a_negative_depth_size_is_refused_naming_the_flag_not_taken_for_another_flag() {
     let weights =
         std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("web/models/dqn-simple.mdrl");

@@ -22,6 +22,7 @@ pub fn run(args: EvalArgs) -> Result<(), String> {
             turn_hold_steps: args.turn_hold_steps,
             turn_commit_steps: args.turn_commit_steps,
             bumper_shield: args.bumper_shield,
+            visit_window_steps: args.visit_window_steps,
         },
     };
     let bar = crate::progress::bar(args.steps, 0, "steps");
@@ -77,7 +78,11 @@ pub fn run(args: EvalArgs) -> Result<(), String> {
         args.world,
         args.steps
     );
-    if !run.choice.is_empty() {
+    let choice = run.choice;
+    if choice.turn_hold_steps.is_some()
+        || choice.turn_commit_steps.is_some()
+        || choice.bumper_shield.is_some()
+    {
         let shown = |v: Option<u32>| v.map_or("the weights'".to_string(), |n| n.to_string());
         println!(
             "  action choice   turns held {}, opposite turn closed {}, bumper shield {} (overridden)",
@@ -87,6 +92,9 @@ pub fn run(args: EvalArgs) -> Result<(), String> {
                 .bumper_shield
                 .map_or("the weights'", |on| if on { "on" } else { "off" })
         );
+        if let Some(steps) = run.choice.visit_window_steps {
+            println!("  visit window    {steps} steps (0: the whole drive; overridden)");
+        }
     }
     println!("  coverage        {:.1} %", result.coverage);
     println!(

@@ -81,6 +81,18 @@ pub fn summary(
         list(&protocol.seeds),
         list(&protocol.epsilons)
     );
+    if let Some(window) = protocol.visit_window_steps {
+        let held = if window == 0 {
+            "for the whole drive".to_string()
+        } else {
+            format!("for {window} steps")
+        };
+        let _ = writeln!(
+            md,
+            "- Visit memory: every drive of a learnt policy, validation included, holds a cell as visited {held} \
+             (`evaluation.visit_window_steps`) instead of its training window."
+        );
+    }
     if !spec.baselines.is_empty() {
         let _ = writeln!(
             md,

@@ -13,9 +13,7 @@ use mdrl_learn::{Policy, RunConfig};
 use super::layout::{self, Candidate, Choice};
 use super::spec::{CheckpointRule, SweepSpec};
 use crate::commands::eval::read_policy;
-use crate::evaluation::{
-    ChoiceOverride, Evaluation, LearntRun, evaluate_baseline, evaluate_policy,
-};
+use crate::evaluation::{Evaluation, LearntRun, evaluate_baseline, evaluate_policy};
 use crate::world_arg;
 
 /// Raised when the sweep is asked to stop between two drives.
@@ -128,7 +126,7 @@ pub fn choose(
                         seed,
                         exploration: Some(*epsilon),
                         learn: false,
-                        choice: ChoiceOverride::default(),
+                        choice: spec.evaluation.drive_override(),
                     };
                     // The run's own training world: nothing is chosen on an evaluation world.
                     let result = cached(&layout::validation_file(run, step, seed), || {
@@ -205,7 +203,7 @@ pub fn evaluate_run(
                     seed,
                     exploration: Some(epsilon),
                     learn: false,
-                    choice: ChoiceOverride::default(),
+                    choice: spec.evaluation.drive_override(),
                 };
                 cached(&layout::eval_file(run, world, epsilon, seed), || {
                     drive_learnt(

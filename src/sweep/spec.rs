@@ -80,6 +80,24 @@ pub struct EvaluationProtocol {
     pub epsilons: Vec<f32>,
     /// Control steps per evaluation.
     pub steps: u64,
+    /// How many steps the visit memory of a learnt policy's drive holds a cell (what its visit
+    /// band shows and its novelty bonus pays from), instead of the runs' own
+    /// `reward.novelty_window_steps`; 0: the whole drive. Absent: the runs' own. It applies to
+    /// every drive the sweep makes of a learnt policy, the checkpoint rule's validation drives
+    /// included, so that the rule chooses weights as they will be driven. Baselines keep no
+    /// visit memory.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub visit_window_steps: Option<u64>,
+}
+
+impl EvaluationProtocol {
+    /// How every drive of a learnt policy differs from how it trained.
+    pub fn drive_override(&self) -> crate::evaluation::ChoiceOverride {
+        crate::evaluation::ChoiceOverride {
+            visit_window_steps: self.visit_window_steps,
+            ..Default::default()
+        }
+    }
 }
 
 /// A sweep file's error: the dotted field and what is wrong with it.
@@ -364,6 +382,29 @@ mod tests {
         assert_eq!(
             spec.baseline_policies(),
             vec![BaselinePolicy::Random, BaselinePolicy::Wander]
+        );
+    }
+
+    #[test]
+    fn a_visit_window_for_the_drives_is_optional_and_kept_out_of_older_sweep_files() {
+        // Absent: the runs' own window, and the pinned copy is written without the field, so a
+        // sweep pinned before it existed still reads back as the same protocol.
+        let spec = SweepSpec::from_json(GOOD, any_world).unwrap();
+        assert_eq!(spec.evaluation.drive_override().visit_window_steps, None);
+        let pinned = serde_json::to_string(&spec).unwrap();
+        assert!(!pinned.contains("visit_window_steps"), "{pinned}");
+        let whole = with(
+            "\"steps\": 200}",
+            "\"steps\": 200, \"visit_window_steps\": 0}",
+        );
+        let spec = SweepSpec::from_json(&whole, any_world).unwrap();
+        assert_eq!(spec.evaluation.drive_override().visit_window_steps, Some(0));
+        assert_eq!(
+            field_of(&with(
+                "\"steps\": 200}",
+                "\"steps\": 200, \"visit_window_steps\": -1}"
+            )),
+            "evaluation.visit_window_steps"
         );
     }
 
