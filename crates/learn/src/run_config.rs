@@ -169,7 +169,7 @@ impl Default for RunConfig {
 
 /// The names of the presets: the paper's experiments, then the project's own exploring DQN
 /// and DDPG (docs/DECISIONS.md, "The exploring presets").
-pub const PRESETS: [&str; 13] = [
+pub const PRESETS: [&str; 14] = [
     "dqn-n1",
     "dqn-n5",
     "dqn-n8",
@@ -183,6 +183,7 @@ pub const PRESETS: [&str; 13] = [
     "explore-ddpg",
     "explore-ddpg-visits",
     "explore-ddpg-commit",
+    "explore-ddpg-turn",
 ];
 
 impl RunConfig {
@@ -192,7 +193,8 @@ impl RunConfig {
     /// DDPG `explore-ddpg` ([`RunConfig::explore_ddpg`]), and the exploring DQN that sees where
     /// it has been, `explore-dqn-visits-n1`, `-n5`, `-n8` ([`RunConfig::explore_dqn_visits`]),
     /// and its DDPG counterpart `explore-ddpg-visits` ([`RunConfig::explore_ddpg_visits`]), and
-    /// that with its turns committed, `explore-ddpg-commit` ([`RunConfig::explore_ddpg_commit`]).
+    /// that with its turns committed, `explore-ddpg-commit` ([`RunConfig::explore_ddpg_commit`]),
+    /// and that with twice the turning cost, `explore-ddpg-turn` ([`RunConfig::explore_ddpg_turn`]).
     pub fn preset(name: &str) -> Option<Self> {
         if name == "explore-ddpg" {
             return Some(Self::explore_ddpg());
@@ -202,6 +204,9 @@ impl RunConfig {
         }
         if name == "explore-ddpg-commit" {
             return Some(Self::explore_ddpg_commit());
+        }
+        if name == "explore-ddpg-turn" {
+            return Some(Self::explore_ddpg_turn());
         }
         if let Some(n) = name.strip_prefix("explore-dqn-visits-n") {
             return match n {
@@ -386,6 +391,25 @@ impl RunConfig {
                 ..visits.actions.clone()
             },
             ..visits
+        }
+    }
+
+    /// [`RunConfig::explore_ddpg_commit`] with a turn that costs 2 × |turn| a step instead of
+    /// 1 × (`reward.continuous_turn_penalty`, eq. 6's `A_turning`). One run in five of
+    /// `explore-ddpg-visits` and of `explore-ddpg-commit` learnt to circle: full gas with a small
+    /// steady turn in the open, where eq. 6 pays up to 3 a step for the ranges and the loop never
+    /// enters a new cell; the commitment and the shield cannot touch a loop, the turning cost
+    /// can. With it no run of five circles (`sweeps/explore-ddpg-turn.json`; docs/DECISIONS.md,
+    /// "Twice the turning cost"). Everything else is `explore-ddpg-commit`'s.
+    pub fn explore_ddpg_turn() -> Self {
+        let commit = Self::explore_ddpg_commit();
+        Self {
+            preset: "explore-ddpg-turn".to_string(),
+            reward: RewardConfig {
+                continuous_turn_penalty: 2.0,
+                ..commit.reward.clone()
+            },
+            ..commit
         }
     }
 
@@ -648,9 +672,21 @@ mod tests {
             RunConfig {
                 preset: visits.preset.clone(),
                 actions: visits.actions.clone(),
-                ..commit
+                ..commit.clone()
             },
             visits
+        );
+        // explore-ddpg-turn is explore-ddpg-commit with twice its turning cost only.
+        let turn = RunConfig::preset("explore-ddpg-turn").unwrap();
+        assert_eq!(commit.reward.continuous_turn_penalty, 1.0);
+        assert_eq!(turn.reward.continuous_turn_penalty, 2.0);
+        assert_eq!(
+            RunConfig {
+                preset: commit.preset.clone(),
+                reward: commit.reward.clone(),
+                ..turn
+            },
+            commit
         );
     }
 
