@@ -458,6 +458,22 @@ fn the_visit_window_of_a_drive_can_be_set_and_changes_what_the_band_shows() {
     let one_step = drive("1");
     assert_eq!(whole_drive.len(), 600);
     assert_ne!(whole_drive, one_step);
+    // The table says so, with no action-choice flag beside it.
+    let table = ok(&[
+        "eval",
+        "--weights",
+        weights,
+        "--world",
+        "simple",
+        "--steps",
+        "50",
+        "--visit-window-steps",
+        "0",
+    ]);
+    assert!(
+        table.contains("visit window    0 steps") && !table.contains("action choice"),
+        "{table}"
+    );
     assert!(
         refused(&["eval", "--weights", weights, "--visit-window-steps", "-5"])
             .contains("--visit-window-steps")

@@ -86,15 +86,15 @@ pub fn run(args: EvalArgs) -> Result<(), String> {
         let shown = |v: Option<u32>| v.map_or("the weights'".to_string(), |n| n.to_string());
         println!(
             "  action choice   turns held {}, opposite turn closed {}, bumper shield {} (overridden)",
-            shown(run.choice.turn_hold_steps),
-            shown(run.choice.turn_commit_steps),
-            run.choice
+            shown(choice.turn_hold_steps),
+            shown(choice.turn_commit_steps),
+            choice
                 .bumper_shield
                 .map_or("the weights'", |on| if on { "on" } else { "off" })
         );
-        if let Some(steps) = run.choice.visit_window_steps {
-            println!("  visit window    {steps} steps (0: the whole drive; overridden)");
-        }
+    }
+    if let Some(steps) = choice.visit_window_steps {
+        println!("  visit window    {steps} steps (0: the whole drive; overridden)");
     }
     println!("  coverage        {:.1} %", result.coverage);
     println!(
