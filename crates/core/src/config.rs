@@ -200,6 +200,12 @@ pub struct FusionConfig {
     /// docs/DECISIONS.md). At most [`MAX_VISIT_ROWS`].
     #[cfg_attr(feature = "openapi", schema(minimum = 0, maximum = 15))]
     pub visit_rows: usize,
+    /// Rows below the visit band that show, all around the body, how near floor it has seen
+    /// and not entered lies: the frontier band of `crate::frontier_band` (our extension, 0 =
+    /// off in the paper's presets; docs/DECISIONS.md, "The frontier band"). With the visit
+    /// band, at most [`MAX_VISIT_ROWS`] in all.
+    #[cfg_attr(feature = "openapi", schema(minimum = 0, maximum = 15))]
+    pub frontier_rows: usize,
 }
 
 /// The most rows the visit band may take (a quarter of the image): the rest must stay depth.
@@ -213,6 +219,7 @@ impl Default for FusionConfig {
             bumpers: false,
             no_reading_as_far: false,
             visit_rows: 0,
+            frontier_rows: 0,
         }
     }
 }
@@ -244,7 +251,24 @@ impl FusionConfig {
                 ),
             ));
         }
+        if self.frontier_rows > MAX_VISIT_ROWS - self.visit_rows {
+            return Err(ConfigError::new(
+                "frontier_rows",
+                format!(
+                    "with visit_rows {} may be from 0 to {} (the two bands take at most {MAX_VISIT_ROWS} rows, a quarter of the image), got {}",
+                    self.visit_rows,
+                    MAX_VISIT_ROWS - self.visit_rows,
+                    self.frontier_rows
+                ),
+            ));
+        }
         Ok(())
+    }
+
+    /// The rows at the top of the frame that the visit and frontier bands take, where the
+    /// frame shows no depth.
+    pub fn overlay_rows(&self) -> usize {
+        self.visit_rows.saturating_add(self.frontier_rows)
     }
 }
 

@@ -57,7 +57,7 @@ pub fn fuse_into(sensors: &RawSensors, config: &FusionConfig, frame: &mut Frame)
 }
 
 /// Whether `frame` shows a contact: a band (left, centre, right) whose every pixel is 0 (below
-/// the visit band's rows, [`FusionConfig::visit_rows`]), which is what a pressed bumper writes
+/// the rows of the visit and frontier bands, [`FusionConfig::overlay_rows`]), which is what a pressed bumper writes
 /// with [`FusionConfig::bumpers`]. With
 /// [`FusionConfig::no_reading_as_far`] the camera never writes 0, and an IR reading writes 0
 /// only at contact too, so the answer is the bumpers'. `pixels` is the frame's 4,800 values in
@@ -71,7 +71,7 @@ pub fn shows_contact<T: Copy + PartialEq + Default>(pixels: &[T], config: &Fusio
         width > 0
             && pixels
                 .chunks_exact(FRAME_WIDTH)
-                .skip(config.visit_rows)
+                .skip(config.overlay_rows())
                 .all(|row| row[band.clone()].iter().all(|&p| p == zero))
     })
 }

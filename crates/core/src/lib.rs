@@ -17,6 +17,7 @@ pub mod config_error;
 pub mod digest;
 pub mod frame;
 pub mod frame_stack;
+pub mod frontier_band;
 pub mod fusion;
 pub mod kinematics;
 pub mod normal;
@@ -37,6 +38,7 @@ pub use config::{
 pub use digest::Digest;
 pub use frame::{ENCODING_MAX_DEPTH_M, FRAME_HEIGHT, FRAME_LEN, FRAME_WIDTH, Frame, encode_depth};
 pub use frame_stack::{FrameStack, MAX_STACK_FRAMES};
+pub use frontier_band::SeenFloor;
 pub use fusion::fuse;
 pub use kinematics::{Pose, Twist, normalize_angle};
 pub use novelty::NoveltyMemory;

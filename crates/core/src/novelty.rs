@@ -98,7 +98,7 @@ impl NoveltyMemory {
 }
 
 /// The square cell of side `cell_m` that holds the floor point (`x`, `y`).
-fn cell_of(x: f32, y: f32, cell_m: f32) -> (i32, i32) {
+pub(crate) fn cell_of(x: f32, y: f32, cell_m: f32) -> (i32, i32) {
     ((x / cell_m).floor() as i32, (y / cell_m).floor() as i32)
 }
 

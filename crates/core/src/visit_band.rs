@@ -42,39 +42,14 @@ pub fn draw(
     if rows == 0 {
         return;
     }
-    let camera = CameraConfig::default();
-    // The camera's pinhole model (as mdrl-sim's depth camera has it): column u looks along a
-    // leftward slope a = (cx − (u + ½)) / fx in the body's frame.
-    let cx = FRAME_WIDTH as f32 * 0.5;
-    let fx = cx / (camera.horizontal_fov_deg.to_radians() * 0.5).tan();
     let mut values = [0u8; FRAME_WIDTH];
-    let mut band = 0;
-    let mut band_end = fusion.band_columns[0];
-    for (u, value) in values.iter_mut().enumerate() {
-        while u >= band_end && band + 1 < fusion.band_columns.len() {
-            band += 1;
-            band_end += fusion.band_columns[band];
-        }
-        let slope = (cx - (u as f32 + 0.5)) / fx;
-        let along = (1.0 + slope * slope).sqrt();
-        let z = sensors.depth[LEVEL_ROW * FRAME_WIDTH + u];
-        // How far the ray is open: the camera's depth along it, or where the camera has no
-        // reading, nothing when the column's IR sensor or bumper shows something near, else
-        // beyond the farthest sample.
-        let open_m = if z > 0.0 {
-            z * along
-        } else if sensors.bumpers[band] || sensors.ranges[band] < fusion.threshold_m {
-            0.0
-        } else {
-            f32::INFINITY
-        };
-        let heading = pose.yaw + slope.atan();
-        let (sin, cos) = heading.sin_cos();
+    for (value, ray) in values.iter_mut().zip(column_rays(sensors, fusion)) {
+        let (sin, cos) = (pose.yaw + ray.bearing).sin_cos();
         let novel = SAMPLE_DISTANCES_M
             .iter()
             .filter(|&&d| {
                 // A point within half a cell of the obstacle is counted as blocked.
-                d + reward.novelty_cell_m * 0.5 <= open_m
+                d + reward.novelty_cell_m * 0.5 <= ray.open_m
                     && memory.is_novel_at(pose.x + cos * d, pose.y + sin * d, step, reward)
             })
             .count();
@@ -87,6 +62,51 @@ pub fn draw(
     {
         row.copy_from_slice(&values);
     }
+}
+
+/// What one image column sees of the floor: the direction of its ray and how far it is open.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ColumnRay {
+    /// The ray's direction, radians counter-clockwise from the body's heading.
+    pub bearing: f32,
+    /// How far along the ray the floor is open, metres: the camera's depth along it, or where
+    /// the camera has no reading, 0 when the column's IR sensor or bumper shows something near,
+    /// else infinity (beyond anything the bands look at).
+    pub open_m: f32,
+}
+
+/// Each image column's ray, from the level row of the raw depth (`sensors`, which the frame was
+/// fused from) and the IR readings and bumpers of the column's band.
+pub fn column_rays(sensors: &RawSensors, fusion: &FusionConfig) -> [ColumnRay; FRAME_WIDTH] {
+    let camera = CameraConfig::default();
+    // The camera's pinhole model (as mdrl-sim's depth camera has it): column u looks along a
+    // leftward slope a = (cx − (u + ½)) / fx in the body's frame.
+    let cx = FRAME_WIDTH as f32 * 0.5;
+    let fx = cx / (camera.horizontal_fov_deg.to_radians() * 0.5).tan();
+    let mut rays = [ColumnRay {
+        bearing: 0.0,
+        open_m: 0.0,
+    }; FRAME_WIDTH];
+    let mut band = 0;
+    let mut band_end = fusion.band_columns[0];
+    for (u, ray) in rays.iter_mut().enumerate() {
+        while u >= band_end && band + 1 < fusion.band_columns.len() {
+            band += 1;
+            band_end += fusion.band_columns[band];
+        }
+        let slope = (cx - (u as f32 + 0.5)) / fx;
+        let along = (1.0 + slope * slope).sqrt();
+        let z = sensors.depth[LEVEL_ROW * FRAME_WIDTH + u];
+        ray.bearing = slope.atan();
+        ray.open_m = if z > 0.0 {
+            z * along
+        } else if sensors.bumpers[band] || sensors.ranges[band] < fusion.threshold_m {
+            0.0
+        } else {
+            f32::INFINITY
+        };
+    }
+    rays
 }
 
 #[cfg(test)]

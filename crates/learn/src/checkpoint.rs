@@ -7,7 +7,9 @@
 use burn::optim::ModuleOptimizer;
 use burn::prelude::Device;
 use burn::tensor::Bytes;
-use mdrl_core::{Action, Body, DiscreteAction, FRAME_LEN, Frame, FrameStack, NoveltyMemory, Rng};
+use mdrl_core::{
+    Action, Body, DiscreteAction, FRAME_LEN, Frame, FrameStack, NoveltyMemory, Rng, SeenFloor,
+};
 use serde::{Deserialize, Serialize};
 
 use crate::container::{Container, FileKind};
@@ -36,6 +38,9 @@ struct TrainerState {
     /// Absent in checkpoints written before the novelty bonus existed (it was off there).
     #[serde(default)]
     novelty: NoveltyMemory,
+    /// Absent in checkpoints written before the frontier band existed (it was off there).
+    #[serde(default)]
+    seen: SeenFloor,
     /// Absent in checkpoints written before the reversal penalty existed.
     #[serde(default)]
     previous_action: Option<Action>,
@@ -125,6 +130,7 @@ impl<B: Body> Trainer<B> {
             distance_m: self.distance_m,
             learning: self.learning,
             novelty: self.novelty.clone(),
+            seen: self.seen.clone(),
             previous_action: self.previous_action,
             held_turn: self.held_turn,
             committed_turn: self.committed_turn,
@@ -236,6 +242,7 @@ impl<B: Body> Trainer<B> {
         trainer.distance_m = state.distance_m;
         trainer.learning = state.learning;
         trainer.novelty = state.novelty;
+        trainer.seen = state.seen;
         trainer.previous_action = state.previous_action;
         trainer.held_turn = state.held_turn;
         trainer.committed_turn = state.committed_turn;

@@ -6,8 +6,8 @@
 use burn::prelude::Device;
 use mdrl_core::{
     Action, Body, BodyError, BodyErrorKind, ConfigError, ContinuousAction, DiscreteAction,
-    FRAME_LEN, Frame, FrameStack, NoveltyMemory, Pose, Rng, fusion, reversal_penalty, reward,
-    visit_band,
+    FRAME_LEN, Frame, FrameStack, NoveltyMemory, Pose, Rng, SeenFloor, frontier_band, fusion,
+    reversal_penalty, reward, visit_band,
 };
 
 use crate::ddpg::{self, DdpgAgent};
@@ -127,6 +127,8 @@ pub struct Trainer<B: Body> {
     pub(crate) learning: bool,
     /// The cells visited, for the novelty bonus (empty when it is off).
     pub(crate) novelty: NoveltyMemory,
+    /// The floor the camera has seen open, for the frontier band (empty when it is off).
+    pub(crate) seen: SeenFloor,
     /// The last step's action, for the reversal penalty.
     pub(crate) previous_action: Option<Action>,
     /// A turn being held (`actions.turn_hold_steps`) and the steps it still has to run.
@@ -180,7 +182,9 @@ impl<B: Body> Trainer<B> {
         let sensors = body.sense()?;
         let mut frame = Frame::zeros();
         let novelty = NoveltyMemory::default();
-        fuse_with_visits(&sensors, body.pose(), &novelty, 0, &config, &mut frame);
+        let mut seen = SeenFloor::default();
+        let pose = body.pose();
+        fuse_with_visits(&sensors, pose, &novelty, &mut seen, 0, &config, &mut frame);
         stack.push(&frame);
         if fresh {
             replay.push_first_frame(&frame);
@@ -197,6 +201,7 @@ impl<B: Body> Trainer<B> {
             distance_m: 0.0,
             learning: true,
             novelty,
+            seen,
             previous_action: None,
             held_turn: None,
             committed_turn: None,
@@ -301,6 +306,7 @@ impl<B: Body> Trainer<B> {
             &sensors,
             pose,
             &self.novelty,
+            &mut self.seen,
             self.step,
             &self.config,
             &mut self.frame,
@@ -359,15 +365,16 @@ impl<B: Body> Trainer<B> {
         let sensors = self.body.sense()?;
         self.step += 1;
         let pose = self.body.pose();
-        // The visits are kept when the bonus pays for them or the visit band shows them.
+        // The visits are kept when the bonus pays for them or a band shows them.
         let (rewards, fusion) = (&self.config.reward, &self.config.fusion);
-        let novel = (rewards.novelty_bonus != 0.0 || fusion.visit_rows > 0)
+        let novel = (rewards.novelty_bonus != 0.0 || fusion.overlay_rows() > 0)
             && self.novelty.enter(pose, self.step, rewards);
         let novelty_bonus = if novel { rewards.novelty_bonus } else { 0.0 };
         fuse_with_visits(
             &sensors,
             pose,
             &self.novelty,
+            &mut self.seen,
             self.step,
             &self.config,
             &mut self.frame,
@@ -509,24 +516,24 @@ fn next_commitment(
     }
 }
 
-/// The fused frame of `sensors` (paper Algorithm 1) with the visit band drawn over its top rows
-/// when the run has one (`mdrl_core::visit_band`), for a body at `pose` after step `step`.
+/// The fused frame of `sensors` (paper Algorithm 1) with the visit band
+/// (`mdrl_core::visit_band`) and the frontier band (`mdrl_core::frontier_band`) drawn over its
+/// top rows when the run has them, for a body at `pose` after step `step`. The frontier band's
+/// memory of seen floor takes in what `sensors` show first.
 fn fuse_with_visits(
     sensors: &mdrl_core::RawSensors,
     pose: Pose,
     novelty: &NoveltyMemory,
+    seen: &mut SeenFloor,
     step: u64,
     config: &RunConfig,
     frame: &mut Frame,
 ) {
-    fusion::fuse_into(sensors, &config.fusion, frame);
-    visit_band::draw(
-        frame,
-        sensors,
-        pose,
-        novelty,
-        step,
-        &config.fusion,
-        &config.reward,
-    );
+    let (fusion, reward) = (&config.fusion, &config.reward);
+    fusion::fuse_into(sensors, fusion, frame);
+    visit_band::draw(frame, sensors, pose, novelty, step, fusion, reward);
+    if fusion.frontier_rows > 0 {
+        seen.see(sensors, pose, fusion, reward);
+        frontier_band::draw(frame, pose, seen, novelty, step, fusion, reward);
+    }
 }

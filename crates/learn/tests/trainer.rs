@@ -179,6 +179,64 @@ fn the_visit_band_replaces_the_top_rows_of_each_frame_and_nothing_else() {
     );
 }
 
+#[test]
+fn a_resumed_run_with_the_frontier_band_continues_exactly() {
+    // The band is drawn from the floor seen and the cells visited: the checkpoint must carry
+    // both, or the resumed run's frames (in its replay) differ from the straight run's.
+    let mut config = small("explore-dqn-visits-n1", "simple");
+    config.fusion.frontier_rows = 4;
+    resumes_exactly(config);
+}
+
+#[test]
+fn the_frontier_band_takes_the_rows_below_the_visit_band_and_shows_floor_out_of_view() {
+    // Two drives of the same random actions, with and without the frontier band: the visit
+    // band above it and the depth below it agree, its rows repeat one value per column, and
+    // after the body has turned, it shows seen floor in directions the camera is not facing.
+    let device = cpu_device();
+    let drive = |frontier_rows: usize| {
+        let mut config = small("explore-dqn-visits-n1", "simple");
+        config.fusion.frontier_rows = frontier_rows;
+        config.steps = 300;
+        let mut trainer = Trainer::new(config, body("simple", 6), &device).unwrap();
+        trainer.set_learning(false);
+        trainer.set_exploration(Some(1.0));
+        let mut states = vec![trainer.observe().to_vec()];
+        while !trainer.is_finished() {
+            trainer.step(0.0).unwrap();
+            states.push(trainer.observe().to_vec());
+        }
+        states
+    };
+    let (with, without) = (drive(4), drive(0));
+    let width = mdrl_core::FRAME_WIDTH;
+    let (top, bottom) = (8 * width, 12 * width);
+    let mut drawn = 0;
+    let mut out_of_view = 0;
+    for (w, p) in with.iter().zip(&without) {
+        assert_eq!(w[..top], p[..top], "the visit band is the same");
+        assert_eq!(w[bottom..], p[bottom..], "the depth below is the same");
+        let band = &w[top..bottom];
+        for row in band.chunks_exact(width) {
+            assert_eq!(row, &band[..width]);
+        }
+        drawn += usize::from(band.iter().any(|&v| v > 0.0));
+        // The camera sees ±29°: columns 0 to 30 and 49 to 79 look more than 45° off the
+        // heading.
+        out_of_view += usize::from(
+            band[..width]
+                .iter()
+                .enumerate()
+                .any(|(u, &v)| (u <= 30 || u >= 49) && v > 0.0),
+        );
+    }
+    assert!(drawn > 150, "the band is drawn: {drawn} of 301 states");
+    assert!(
+        out_of_view > 50,
+        "it shows seen floor beside and behind the body: {out_of_view} of 301 states"
+    );
+}
+
 /// How often a 400-step random drive in `simple` chose Forward right after a step that ended
 /// with a bumper pressed, and how many such steps there were.
 fn forward_after_contact(config: RunConfig) -> (usize, usize) {
