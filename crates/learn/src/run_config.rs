@@ -169,7 +169,7 @@ impl Default for RunConfig {
 
 /// The names of the presets: the paper's experiments, then the project's own exploring DQN
 /// and DDPG (docs/DECISIONS.md, "The exploring presets").
-pub const PRESETS: [&str; 14] = [
+pub const PRESETS: [&str; 17] = [
     "dqn-n1",
     "dqn-n5",
     "dqn-n8",
@@ -180,6 +180,9 @@ pub const PRESETS: [&str; 14] = [
     "explore-dqn-visits-n1",
     "explore-dqn-visits-n5",
     "explore-dqn-visits-n8",
+    "explore-dqn-novelty-led-n1",
+    "explore-dqn-novelty-led-n5",
+    "explore-dqn-novelty-led-n8",
     "explore-ddpg",
     "explore-ddpg-visits",
     "explore-ddpg-commit",
@@ -192,6 +195,8 @@ impl RunConfig {
     /// project's exploring DQN `explore-dqn-n1`, `-n5`, `-n8` ([`RunConfig::explore_dqn`]) and
     /// DDPG `explore-ddpg` ([`RunConfig::explore_ddpg`]), and the exploring DQN that sees where
     /// it has been, `explore-dqn-visits-n1`, `-n5`, `-n8` ([`RunConfig::explore_dqn_visits`]),
+    /// and that paid mostly for new floor, `explore-dqn-novelty-led-n1`, `-n5`, `-n8`
+    /// ([`RunConfig::explore_dqn_novelty_led`]),
     /// and its DDPG counterpart `explore-ddpg-visits` ([`RunConfig::explore_ddpg_visits`]), and
     /// that with its turns committed, `explore-ddpg-commit` ([`RunConfig::explore_ddpg_commit`]),
     /// and that with twice the turning cost, `explore-ddpg-turn` ([`RunConfig::explore_ddpg_turn`]).
@@ -207,6 +212,14 @@ impl RunConfig {
         }
         if name == "explore-ddpg-turn" {
             return Some(Self::explore_ddpg_turn());
+        }
+        if let Some(n) = name.strip_prefix("explore-dqn-novelty-led-n") {
+            return match n {
+                "1" => Some(Self::explore_dqn_novelty_led(name, 1)),
+                "5" => Some(Self::explore_dqn_novelty_led(name, 5)),
+                "8" => Some(Self::explore_dqn_novelty_led(name, 8)),
+                _ => None,
+            };
         }
         if let Some(n) = name.strip_prefix("explore-dqn-visits-n") {
             return match n {
@@ -323,6 +336,24 @@ impl RunConfig {
                 ..explore.fusion.clone()
             },
             ..explore
+        }
+    }
+
+    /// The exploring DQN that sees where it has been ([`RunConfig::explore_dqn_visits`]), paid
+    /// mostly for new floor: a novelty bonus of 5 a new cell instead of 1 (about 1 a step while
+    /// it drives onto new floor), and eq. 6's ranges divided by 6 m instead of 2, so that open
+    /// space pays at most 1 a step instead of 3 (docs/DECISIONS.md, "A reward led by new
+    /// floor"; chosen in the development sweep `dev-novelty-led`, in `office`). Everything
+    /// else is `explore-dqn-visits-n{n}`'s.
+    pub fn explore_dqn_novelty_led(name: &str, n: usize) -> Self {
+        let visits = Self::explore_dqn_visits(name, n);
+        Self {
+            reward: RewardConfig {
+                novelty_bonus: 5.0,
+                range_scale_m: 6.0,
+                ..visits.reward.clone()
+            },
+            ..visits
         }
     }
 
@@ -633,6 +664,25 @@ mod tests {
         }
         assert!(RunConfig::preset("explore-dqn-n3").is_none());
         assert!(RunConfig::preset("explore-dqn-visits-n3").is_none());
+        for n in [1, 5, 8] {
+            // The novelty-led presets are the visits presets with the two reward fields changed
+            // (the sweeps that trained them name those fields over explore-dqn-visits-n{n}).
+            let visits = RunConfig::preset(&format!("explore-dqn-visits-n{n}")).unwrap();
+            let led = RunConfig::preset(&format!("explore-dqn-novelty-led-n{n}")).unwrap();
+            assert_eq!(led.preset, format!("explore-dqn-novelty-led-n{n}"));
+            assert_eq!(
+                (led.reward.novelty_bonus, led.reward.range_scale_m),
+                (5.0, 6.0)
+            );
+            let unled = RunConfig {
+                preset: visits.preset.clone(),
+                reward: visits.reward.clone(),
+                ..led.clone()
+            };
+            assert_eq!(unled, visits);
+            assert_ne!(led.reward, visits.reward);
+        }
+        assert!(RunConfig::preset("explore-dqn-novelty-led-n3").is_none());
         let ddpg = RunConfig::preset("explore-ddpg").unwrap();
         let paper = RunConfig::preset("ddpg").unwrap();
         assert_eq!(
