@@ -162,20 +162,13 @@ mod tests {
     use super::*;
     use crate::frame::FRAME_HEIGHT;
     use crate::fusion::fuse;
+    use crate::visit_band::tests::reward;
 
     fn fusion(visit_rows: usize, frontier_rows: usize) -> FusionConfig {
         FusionConfig {
             visit_rows,
             frontier_rows,
             ..FusionConfig::default()
-        }
-    }
-
-    fn reward() -> RewardConfig {
-        RewardConfig {
-            novelty_cell_m: 0.25,
-            novelty_window_steps: 100,
-            ..RewardConfig::default()
         }
     }
 

@@ -110,7 +110,7 @@ pub fn column_rays(sensors: &RawSensors, fusion: &FusionConfig) -> [ColumnRay; F
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
     use crate::fusion::fuse;
 
@@ -121,7 +121,8 @@ mod tests {
         }
     }
 
-    fn reward() -> RewardConfig {
+    /// Cells of 0.25 m, visits remembered 100 steps: the bands' tests' reward.
+    pub(crate) fn reward() -> RewardConfig {
         RewardConfig {
             novelty_cell_m: 0.25,
             novelty_window_steps: 100,

@@ -106,6 +106,24 @@ fn a_resumed_ddpg_run_with_committed_turns_continues_exactly() {
     resumes_exactly(config);
 }
 
+/// The 301 states of a 300-step drive of random actions in `simple` (seed 6, nothing learnt)
+/// by `explore-dqn-visits-n1` as `change` leaves it: two drives with the same changes take the
+/// same actions, so their states can be compared pixel by pixel.
+fn random_drive_states(change: impl FnOnce(&mut RunConfig)) -> Vec<Vec<f32>> {
+    let mut config = small("explore-dqn-visits-n1", "simple");
+    config.steps = 300;
+    change(&mut config);
+    let mut trainer = Trainer::new(config, body("simple", 6), &cpu_device()).unwrap();
+    trainer.set_learning(false);
+    trainer.set_exploration(Some(1.0));
+    let mut states = vec![trainer.observe().to_vec()];
+    while !trainer.is_finished() {
+        trainer.step(0.0).unwrap();
+        states.push(trainer.observe().to_vec());
+    }
+    states
+}
+
 #[test]
 fn a_resumed_run_with_the_visit_band_continues_exactly() {
     // The band is drawn from the cells visited, which the checkpoint must carry even with the
@@ -120,21 +138,7 @@ fn the_visit_band_replaces_the_top_rows_of_each_frame_and_nothing_else() {
     // Two drives of the same random actions, with and without the band: below the band their
     // states agree, and the band's rows, one value per column repeated down them, change as
     // the body leaves floor behind.
-    let device = cpu_device();
-    let drive = |rows: usize| {
-        let mut config = small("explore-dqn-visits-n1", "simple");
-        config.fusion.visit_rows = rows;
-        config.steps = 300;
-        let mut trainer = Trainer::new(config, body("simple", 6), &device).unwrap();
-        trainer.set_learning(false);
-        trainer.set_exploration(Some(1.0));
-        let mut states = vec![trainer.observe().to_vec()];
-        while !trainer.is_finished() {
-            trainer.step(0.0).unwrap();
-            states.push(trainer.observe().to_vec());
-        }
-        states
-    };
+    let drive = |rows: usize| random_drive_states(|config| config.fusion.visit_rows = rows);
     let (banded, plain) = (drive(8), drive(0));
     let band_len = 8 * mdrl_core::FRAME_WIDTH;
     let mut differs = 0;
@@ -193,21 +197,7 @@ fn the_frontier_band_takes_the_rows_below_the_visit_band_and_shows_floor_out_of_
     // Two drives of the same random actions, with and without the frontier band: the visit
     // band above it and the depth below it agree, its rows repeat one value per column, and
     // after the body has turned, it shows seen floor in directions the camera is not facing.
-    let device = cpu_device();
-    let drive = |frontier_rows: usize| {
-        let mut config = small("explore-dqn-visits-n1", "simple");
-        config.fusion.frontier_rows = frontier_rows;
-        config.steps = 300;
-        let mut trainer = Trainer::new(config, body("simple", 6), &device).unwrap();
-        trainer.set_learning(false);
-        trainer.set_exploration(Some(1.0));
-        let mut states = vec![trainer.observe().to_vec()];
-        while !trainer.is_finished() {
-            trainer.step(0.0).unwrap();
-            states.push(trainer.observe().to_vec());
-        }
-        states
-    };
+    let drive = |rows: usize| random_drive_states(|config| config.fusion.frontier_rows = rows);
     let (with, without) = (drive(4), drive(0));
     let width = mdrl_core::FRAME_WIDTH;
     let (top, bottom) = (8 * width, 12 * width);
