@@ -42,6 +42,28 @@ fn shipped_world_files_on_disk_are_the_embedded_ones() {
     }
 }
 
+/// The development worlds (`worlds/dev/`, never shipped in the binary) are read from disk by
+/// the development sweeps: each must load, hold the robot at its start and have open floor.
+#[test]
+fn every_development_world_loads_and_holds_a_robot() {
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../worlds/dev");
+    let mut names: Vec<String> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|entry| entry.unwrap().path())
+        .filter(|path| path.extension().is_some_and(|e| e == "json"))
+        .map(|path| {
+            let world = mdrl_sim::load_world(&path).unwrap_or_else(|e| panic!("{e}"));
+            assert_eq!(Some(world.name.as_str()), path.file_stem().and_then(|s| s.to_str()));
+            let body = SimBody::new(world.clone(), SimConfig::default(), 0).unwrap();
+            let free = body.coverage().free_area_m2();
+            assert!(free > 30.0, "{}: free floor {free} m²", world.name);
+            world.name
+        })
+        .collect();
+    names.sort();
+    assert_eq!(names, ["flat", "office"]);
+}
+
 #[test]
 fn complex_is_bigger_and_busier_than_simple() {
     let simple = shipped::world("simple").unwrap().unwrap();
