@@ -53,7 +53,10 @@ fn every_development_world_loads_and_holds_a_robot() {
         .filter(|path| path.extension().is_some_and(|e| e == "json"))
         .map(|path| {
             let world = mdrl_sim::load_world(&path).unwrap_or_else(|e| panic!("{e}"));
-            assert_eq!(Some(world.name.as_str()), path.file_stem().and_then(|s| s.to_str()));
+            assert_eq!(
+                Some(world.name.as_str()),
+                path.file_stem().and_then(|s| s.to_str())
+            );
             let body = SimBody::new(world.clone(), SimConfig::default(), 0).unwrap();
             let free = body.coverage().free_area_m2();
             assert!(free > 30.0, "{}: free floor {free} m²", world.name);
