@@ -63,7 +63,19 @@ pub struct DqnConfig {
     /// uses 10). 0, the default and every preset's, leaves it unclipped.
     #[cfg_attr(feature = "openapi", schema(minimum = 0.0))]
     pub max_grad_norm: f32,
+    /// Multi-step returns (Sutton 1988; Rainbow, Hessel et al. 2018): regress onto
+    /// r_k + γ r_k+1 + … + γ^(m−1) r_k+m−1 + γ^m max Q′(s_k+m, ·) with m this many steps, or
+    /// fewer where the stream stops ([`crate::replay::Replay::sample_returns`]). A reward that
+    /// comes a few steps after the choice that earned it (new floor entered after a turn) then
+    /// reaches that choice in one update instead of n. 1, the paper's one-step target and
+    /// every preset's, leaves the update as it was.
+    #[cfg_attr(feature = "openapi", schema(minimum = 1, maximum = 10))]
+    pub n_step: usize,
 }
+
+/// The most steps a multi-step return may take (`dqn.n_step`): Rainbow uses 3, and by 10
+/// γ^n of the bootstrap is under 0.35 at γ = 0.9, so the target is mostly the behaviour's.
+pub const MAX_N_STEP: usize = 10;
 
 impl Default for DqnConfig {
     fn default() -> Self {
@@ -78,6 +90,7 @@ impl Default for DqnConfig {
             loss: TdLoss::Mse,
             double: false,
             max_grad_norm: 0.0,
+            n_step: 1,
         }
     }
 }
@@ -102,6 +115,15 @@ impl DqnConfig {
             ));
         }
         max_grad_norm("max_grad_norm", self.max_grad_norm)?;
+        if !(1..=MAX_N_STEP).contains(&self.n_step) {
+            return Err(ConfigError::new(
+                "n_step",
+                format!(
+                    "must be from 1 (one-step targets) to {MAX_N_STEP}, got {}",
+                    self.n_step
+                ),
+            ));
+        }
         Ok(())
     }
 
@@ -228,6 +250,13 @@ impl DqnAgent {
             &self.device,
         );
         let closed = forward_closed_offsets(&batch.next_forward_closed, &self.device);
+        // γ^m of each bootstrap where the batch holds multi-step returns (`n_step`), else γ.
+        let discounts = (!batch.discounts.is_empty()).then(|| {
+            Tensor::<2>::from_data(
+                TensorData::new(batch.discounts.clone(), [size, 1]),
+                &self.device,
+            )
+        });
 
         let parts = self.halves.parts(size);
         let split = parts.len() > 1;
@@ -245,7 +274,8 @@ impl DqnAgent {
 
             // y = r + γ max_a Q′(s′, a): no terminal states, learning never resets (section
             // 3.2). Double DQN: y = r + γ Q′(s′, argmax_a Q(s′, a)). Where the bumper shield
-            // closes Forward in s′, the max leaves it out.
+            // closes Forward in s′, the max leaves it out. With multi-step returns r is the
+            // discounted sum of m rewards, s′ is m steps on and γ is γ^m.
             let open_only = |q: Tensor<2>| match &closed {
                 Some(offsets) => q + part(offsets),
                 None => q,
@@ -256,7 +286,11 @@ impl DqnAgent {
             } else {
                 open_only(target.forward(next_states)).max_dim(1) // [part, 1]
             };
-            let targets = (part(&rewards) + next_q.mul_scalar(config.gamma)).autodiff();
+            let discounted = match &discounts {
+                Some(discounts) => next_q * part(discounts),
+                None => next_q.mul_scalar(config.gamma),
+            };
+            let targets = (part(&rewards) + discounted).autodiff();
             let taken = actions.clone().narrow(0, rows.start, rows.len()).autodiff();
             let q_taken = online.forward(states).gather(1, taken); // [part, 1]
             let loss = match config.loss {

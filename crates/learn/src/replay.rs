@@ -59,8 +59,12 @@ pub struct Batch {
     pub next_states: Vec<f32>,
     /// `[batch]` actions (discrete index in `[0]`, or `[turn, gas]`).
     pub actions: Vec<[f32; 2]>,
-    /// `[batch]` rewards.
+    /// `[batch]` rewards: r_k, or the discounted sum of the m rewards from r_k on where the
+    /// batch was sampled with multi-step returns ([`Replay::sample_returns`]).
     pub rewards: Vec<f32>,
+    /// `[batch]` γ^m, the discount of each transition's bootstrap value from its s′ (which is
+    /// s_k+m); empty for one-step returns, where it is γ for all.
+    pub discounts: Vec<f32>,
     /// How many transitions the batch holds.
     pub size: usize,
     /// Per transition, whether Forward (DQN) or the gas (DDPG) is closed in s′
@@ -222,10 +226,10 @@ impl Replay {
         (0..self.stack as u64).map(move |age| self.frame(newest.saturating_sub(age).max(floor)))
     }
 
-    /// Writes the state and next state of transition `k` (absolute index) normalised into
-    /// `state` and `next` (each n × 4,800 values).
-    fn write_transition(&self, k: u64, state: &mut [f32], next: &mut [f32]) {
-        for (frames, out) in [(self.stack_of(k), state), (self.stack_of(k + 1), next)] {
+    /// Writes the state of transition `k` (absolute index) and the state `steps` transitions
+    /// later, normalised into `state` and `next` (each n × 4,800 values).
+    fn write_transition(&self, k: u64, steps: u64, state: &mut [f32], next: &mut [f32]) {
+        for (frames, out) in [(self.stack_of(k), state), (self.stack_of(k + steps), next)] {
             for (frame, chunk) in frames.zip(out.chunks_exact_mut(FRAME_LEN)) {
                 for (value, &byte) in chunk.iter_mut().zip(frame) {
                     *value = f32::from(byte) * (1.0 / 255.0);
@@ -248,12 +252,32 @@ impl Replay {
     /// Samples `size` stored transitions uniformly (with replacement) into `batch`. The memory
     /// must not be empty.
     pub fn sample(&self, rng: &mut Rng, size: usize, batch: &mut Batch) {
+        self.sample_returns(rng, size, batch, 1, 1.0);
+    }
+
+    /// [`Replay::sample`] with `steps`-step returns (Sutton 1988; one of Rainbow's parts, Hessel
+    /// et al. 2018): transition k's reward becomes r_k + γ r_k+1 + … + γ^(m−1) r_k+m−1 and its
+    /// s′ becomes s_k+m, whose bootstrap value is discounted by γ^m (`batch.discounts`). m is
+    /// `steps` except where the stream stops sooner: at the newest transition, or at a break
+    /// (`push_break`), whose frame belongs to another stream; there m is what is left, at
+    /// least 1. The draws from `rng` are [`Replay::sample`]'s, and `steps` = 1 is exactly it.
+    /// The rewards were earned by the behaviour policy, uncorrected, as in Rainbow.
+    pub fn sample_returns(
+        &self,
+        rng: &mut Rng,
+        size: usize,
+        batch: &mut Batch,
+        steps: usize,
+        gamma: f32,
+    ) {
         assert!(!self.is_empty(), "cannot sample an empty replay");
+        assert!(steps >= 1, "a return takes at least one step");
         let per_state = self.stack * FRAME_LEN;
         batch.states.resize(size * per_state, 0.0);
         batch.next_states.resize(size * per_state, 0.0);
         batch.actions.clear();
         batch.rewards.clear();
+        batch.discounts.clear();
         batch.next_forward_closed.clear();
         batch.forward_closed.clear();
         batch.size = size;
@@ -268,15 +292,25 @@ impl Replay {
                 }
                 k = self.absolute_index(rng.below(len) as usize);
             }
+            let (action, reward) = self.action_reward(k);
+            let (mut ret, mut discount, mut m) = (reward, gamma, 1);
+            while m < steps as u64 && k + m < self.transitions() && !self.is_break(k + m) {
+                ret += discount * self.action_reward(k + m).1;
+                discount *= gamma;
+                m += 1;
+            }
             let range = b * per_state..(b + 1) * per_state;
             self.write_transition(
                 k,
+                m,
                 &mut batch.states[range.clone()],
                 &mut batch.next_states[range],
             );
-            let (action, reward) = self.action_reward(k);
             batch.actions.push(action);
-            batch.rewards.push(reward);
+            batch.rewards.push(ret);
+            if steps > 1 {
+                batch.discounts.push(discount);
+            }
         }
     }
 }
@@ -498,6 +532,60 @@ mod tests {
                 }
             }
         }
+    }
+
+    /// The n-step return of transition k, by hand: transition j's reward is j / 2 (`filled`).
+    #[test]
+    fn multi_step_returns_sum_the_next_rewards_and_look_m_states_ahead() {
+        let (capacity, n, gamma) = (8, 2, 0.5_f32);
+        // Frames 0..=10, a break whose first frame is 11, then frames 12..=15.
+        let mut replay = filled(capacity, n, 10);
+        replay.push_break(&frame(11));
+        for k in 11..15 {
+            replay.push([k as f32, 0.0], k as f32 * 0.5, &frame(k + 1));
+        }
+        let mut rng = Rng::new(11);
+        let mut batch = Batch::default();
+        replay.sample_returns(&mut rng, 400, &mut batch, 3, gamma);
+        let mut seen = std::collections::HashSet::new();
+        for b in 0..batch.size {
+            let k = batch.actions[b][0] as u64;
+            seen.insert(k);
+            // Three steps, or up to the break (transition 10) or the newest transition (14).
+            let end = if k < 10 { 10 } else { 15 };
+            let m = 3.min(end - k);
+            let expect: f32 = (0..m)
+                .map(|j| gamma.powi(j as i32) * (k + j) as f32 * 0.5)
+                .sum();
+            assert!(
+                (batch.rewards[b] - expect).abs() < 1e-6,
+                "transition {k}: {} against {expect}",
+                batch.rewards[b]
+            );
+            assert_eq!(batch.discounts[b], gamma.powi(m as i32), "transition {k}");
+            let newest_next = (batch.next_states[b * n * FRAME_LEN] * 255.0).round() as u64;
+            assert_eq!(newest_next, k + m, "s' of transition {k} is s_k+m");
+        }
+        // Every stored move but the break is drawn: 7 to 9 before it, 11 to 14 after.
+        assert_eq!(seen.len(), 7, "{seen:?}");
+    }
+
+    #[test]
+    fn one_step_returns_are_the_plain_sample_draw_for_draw() {
+        let replay = filled(20, 4, 30);
+        let (mut plain_rng, mut one_step_rng) = (Rng::new(5), Rng::new(5));
+        let (mut plain, mut one_step) = (Batch::default(), Batch::default());
+        replay.sample(&mut plain_rng, 50, &mut plain);
+        replay.sample_returns(&mut one_step_rng, 50, &mut one_step, 1, 0.9);
+        assert_eq!(plain, one_step);
+        assert!(one_step.discounts.is_empty(), "γ applies to all");
+        assert_eq!(plain_rng.next_u64(), one_step_rng.next_u64());
+        // Longer returns draw the same transitions.
+        let mut rng = Rng::new(5);
+        let mut three_step = Batch::default();
+        replay.sample_returns(&mut rng, 50, &mut three_step, 3, 0.9);
+        assert_eq!(three_step.actions, plain.actions);
+        assert_eq!(three_step.states, plain.states);
     }
 
     #[test]

@@ -806,6 +806,16 @@ mod tests {
             "ddpg.gamma"
         );
         assert!(RunConfig::from_json(r#"{"dqn": {"gamma": 0.999}}"#).is_ok());
+        // Multi-step returns take 1 to 10 steps.
+        assert_eq!(field(r#"{"dqn": {"n_step": 0}}"#), "dqn.n_step");
+        assert_eq!(field(r#"{"dqn": {"n_step": 11}}"#), "dqn.n_step");
+        assert_eq!(
+            RunConfig::from_json(r#"{"dqn": {"n_step": 3}}"#)
+                .unwrap()
+                .dqn
+                .n_step,
+            3
+        );
         // The shield reads contacts from bumper bands, which the paper's fusion lacks.
         assert_eq!(
             field(r#"{"actions": {"bumper_shield": true}}"#),

@@ -395,8 +395,18 @@ impl<B: Body> Trainer<B> {
             && self.step >= self.config.learning_starts
             && self.step.is_multiple_of(self.config.train_every)
         {
-            self.replay
-                .sample(&mut self.rng, self.config.batch_size(), &mut self.batch);
+            // DQN's targets may take multi-step returns (`dqn.n_step`); DDPG's take one step.
+            let (steps, gamma) = match &self.agent {
+                Agent::Dqn(_) => (self.config.dqn.n_step, self.config.dqn.gamma),
+                Agent::Ddpg(_) => (1, self.config.ddpg.gamma),
+            };
+            self.replay.sample_returns(
+                &mut self.rng,
+                self.config.batch_size(),
+                &mut self.batch,
+                steps,
+                gamma,
+            );
             if self.config.actions.bumper_shield {
                 self.batch
                     .mark_forward_closed(self.config.memory.stack_frames, &self.config.fusion);

@@ -103,6 +103,7 @@ fn a_dqn_update_moves_q_toward_its_target() {
         actions: vec![[0.0, 0.0], [1.0, 0.0], [2.0, 0.0], [2.0, 0.0]],
         rewards: vec![5.0; 4],
         size: 4,
+        discounts: Vec::new(),
         next_forward_closed: Vec::new(),
         forward_closed: Vec::new(),
     };
@@ -132,6 +133,53 @@ fn a_dqn_update_moves_q_toward_its_target() {
     );
 }
 
+/// Multi-step returns hand each transition its own bootstrap discount γ^m
+/// (`Batch::discounts`, from `Replay::sample_returns`), which replaces γ: an update with
+/// discounts of 0 moves Q as γ = 0 does, and one with discounts of γ as one-step targets do.
+#[test]
+fn a_dqn_update_bootstraps_with_each_transitions_own_discount() {
+    let device = cpu_device();
+    let n = 1;
+    let states: Vec<f32> = {
+        let mut rng = Rng::new(9);
+        (0..4 * n * FRAME_LEN).map(|_| rng.next_f32()).collect()
+    };
+    let next_states: Vec<f32> = states.iter().rev().copied().collect();
+    let batch = |discounts: Vec<f32>| Batch {
+        states: states.clone(),
+        next_states: next_states.clone(),
+        actions: vec![[0.0, 0.0], [1.0, 0.0], [2.0, 0.0], [1.0, 0.0]],
+        rewards: vec![1.0, -2.0, 3.0, 0.5],
+        size: 4,
+        discounts,
+        next_forward_closed: Vec::new(),
+        forward_closed: Vec::new(),
+    };
+    let q_after_one_update = |gamma: f32, discounts: Vec<f32>| -> Vec<[f32; 3]> {
+        let config = DqnConfig {
+            batch_size: 4,
+            gamma,
+            ..DqnConfig::default()
+        };
+        let mut agent = DqnAgent::new(config, n, &device, &mut Rng::new(4));
+        agent.learn(&mut batch(discounts));
+        (0..4)
+            .map(|b| agent.q_values(&states[b * FRAME_LEN..(b + 1) * FRAME_LEN]))
+            .collect()
+    };
+    let one_step = q_after_one_update(0.9, Vec::new());
+    assert_eq!(q_after_one_update(0.5, vec![0.9; 4]), one_step);
+    assert_eq!(
+        q_after_one_update(0.9, vec![0.0; 4]),
+        q_after_one_update(0.0, Vec::new())
+    );
+    assert_ne!(
+        q_after_one_update(0.9, vec![0.0; 4]),
+        one_step,
+        "the bootstrap counts"
+    );
+}
+
 #[test]
 fn a_ddpg_update_changes_both_actor_and_critic() {
     let device = cpu_device();
@@ -151,6 +199,7 @@ fn a_ddpg_update_changes_both_actor_and_critic() {
         actions: vec![[0.5, 0.5]; 4],
         rewards: vec![1.0; 4],
         size: 4,
+        discounts: Vec::new(),
         next_forward_closed: Vec::new(),
         forward_closed: Vec::new(),
     };
@@ -199,6 +248,7 @@ fn double_dqn_values_the_online_networks_choice_with_the_target_network() {
         actions: (0..8).map(|i| [(i % 3) as f32, 0.0]).collect(),
         rewards: values(8),
         size: 8,
+        discounts: Vec::new(),
         next_forward_closed: Vec::new(),
         forward_closed: Vec::new(),
     };

@@ -21,7 +21,7 @@
 //! when a link fails.
 
 use std::io::{self, Read, Write};
-use std::sync::{Arc, Condvar, Mutex, MutexGuard};
+use std::sync::{Arc, Condvar, Mutex, MutexGuard, mpsc};
 use std::thread::{self, JoinHandle};
 use std::time::{Duration, Instant};
 
@@ -213,6 +213,9 @@ pub struct KobukiBody {
     depth: Box<dyn DepthSource + Send>,
     config: KobukiBodyConfig,
     kobuki_thread: Option<JoinHandle<()>>,
+    /// Disconnects when the IR thread has let go of its port: a body dropped waits on it (at
+    /// most [`IR_RELEASE_WAIT`]), so that a stop followed by a connect finds the port free.
+    ir_released: mpsc::Receiver<()>,
     period_end: Option<Instant>,
     steps: u64,
     collisions: u64,
@@ -255,13 +258,18 @@ impl KobukiBody {
                 .spawn(move || kobuki_loop(kobuki, &shared, tick))
                 .expect("a thread starts")
         };
+        let (ir_thread_alive, ir_released) = mpsc::channel::<()>();
         {
             let shared = shared.clone();
             // The IR link is only read; its thread is not joined, so a reader without a
-            // timeout cannot hold up shutting down.
+            // timeout cannot hold up shutting down. Its port is dropped when `ir_loop` returns,
+            // and the sender after it.
             thread::Builder::new()
                 .name("ir-link".into())
-                .spawn(move || ir_loop(ir, &shared))
+                .spawn(move || {
+                    ir_loop(ir, &shared);
+                    drop(ir_thread_alive);
+                })
                 .expect("a thread starts");
         }
         Self {
@@ -269,6 +277,7 @@ impl KobukiBody {
             depth,
             config,
             kobuki_thread: Some(kobuki_thread),
+            ir_released,
             period_end: None,
             steps: 0,
             collisions: 0,
@@ -537,8 +546,16 @@ impl Drop for KobukiBody {
         if let Some(thread) = self.kobuki_thread.take() {
             let _ = thread.join();
         }
+        // The IR thread sees the shutdown at its next read, within the port's read timeout
+        // (10 ms) on a machine that schedules it; a busy one may take longer, and a connect
+        // right after a stop would find the port still held (serialport opens it exclusively).
+        let _ = self.ir_released.recv_timeout(IR_RELEASE_WAIT);
     }
 }
+
+/// The longest a dropped body waits for the IR thread to let go of its port: a reader without
+/// a timeout must not hold up a stop for ever.
+const IR_RELEASE_WAIT: Duration = Duration::from_secs(2);
 
 /// Owns the link so that whatever ends the thread, a return, a failure or a panic, the last
 /// bytes written are a stop.

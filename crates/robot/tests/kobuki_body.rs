@@ -410,3 +410,42 @@ fn swapped_ports_are_named_as_swapped_from_what_each_sent() {
         "{message}"
     );
 }
+
+/// An IR port whose reads time out slowly (100 ms) and which tells when it is dropped, as a
+/// serial port is closed then.
+struct SlowIrPort {
+    closed: Arc<Mutex<bool>>,
+}
+
+impl Read for SlowIrPort {
+    fn read(&mut self, _: &mut [u8]) -> io::Result<usize> {
+        thread::sleep(Duration::from_millis(100));
+        Err(io::ErrorKind::TimedOut.into())
+    }
+}
+
+impl Drop for SlowIrPort {
+    fn drop(&mut self) {
+        *self.closed.lock().unwrap() = true;
+    }
+}
+
+/// A body dropped (a stop) has let go of the IR port by the time the drop returns, so a
+/// connect right after it can open the port again: serialport opens a port exclusively, and
+/// the server's stop-then-connect failed with "Unable to acquire exclusive lock" on a busy
+/// machine while the IR thread had not yet woken to see the shutdown.
+#[test]
+fn a_dropped_body_has_let_go_of_the_ir_port() {
+    let (host_kobuki, _dev_kobuki) = mem_pair();
+    let closed = Arc::new(Mutex::new(false));
+    let body = KobukiBody::new(
+        Box::new(host_kobuki) as Box<dyn Link>,
+        Box::new(SlowIrPort {
+            closed: closed.clone(),
+        }),
+        Box::new(FlatDepth),
+        KobukiBodyConfig::default(),
+    );
+    drop(body);
+    assert!(*closed.lock().unwrap(), "the IR port is still open");
+}
