@@ -5,21 +5,26 @@
 #   bash scripts/results.sh
 #
 # The order in docs/RESULTS.md is that of sweeps/ORDER (one sweep name a line); sweeps not
-# named there follow in alphabetical order.
+# named there follow in alphabetical order. A sweep directory git does not track yet (a sweep
+# running on this machine, its results not committed) is left out: the page draws only what a
+# clone of the repository holds.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 cargo build --release -p mdrl --quiet
 mdrl=target/release/mdrl
 
+committed() {
+  [ -f "results/$1/sweep.json" ] && git ls-files --error-unmatch "results/$1/sweep.json" > /dev/null 2>&1
+}
 names=()
 if [ -f sweeps/ORDER ]; then
   while read -r name; do
-    [ -n "$name" ] && [ -f "results/$name/sweep.json" ] && names+=("$name")
+    [ -n "$name" ] && committed "$name" && names+=("$name")
   done < sweeps/ORDER
 fi
 for dir in results/*/; do
   name=$(basename "$dir")
-  [ -f "results/$name/sweep.json" ] || continue
+  committed "$name" || continue
   [[ " ${names[*]} " == *" $name "* ]] || names+=("$name")
 done
 
