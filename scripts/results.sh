@@ -5,9 +5,10 @@
 #   bash scripts/results.sh
 #
 # The order in docs/RESULTS.md is that of sweeps/ORDER (one sweep name a line); sweeps not
-# named there follow in alphabetical order. A sweep directory git does not track yet (a sweep
-# running on this machine, its results not committed) is left out: the page draws only what a
-# clone of the repository holds.
+# named there follow in alphabetical order. A sweep directory whose sweep.json git does not
+# track yet (a sweep started on this machine, nothing of it committed) is left out. The runs of
+# a tracked sweep are drawn as they are on disk, so commit a running sweep's run files with the
+# page rebuilt from them.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 cargo build --release -p mdrl --quiet
