@@ -9,9 +9,17 @@ and prints the ratio.
     python3 benches/reference/train_step.py [--steps 30] [--threads 2]
 
 Prints one line per measurement: `<label>\t<milliseconds>`, the median call.
+
+    python3 benches/reference/train_step.py --serve [--threads 2]
+
+builds the same networks, warms each measurement up, prints `ready`, then answers each line
+`<label>\t<calls>` read from its input with `<label>\t<ms>,<ms>,...`: that many calls, each
+timed. The Rust bench uses it to alternate short rounds of its own calls and of these, so that
+the two sides of a ratio share the machine's slow and fast minutes (docs/BENCHMARKS.md).
 """
 
 import argparse
+import sys
 import time
 
 import torch
@@ -66,18 +74,37 @@ def timed(label: str, steps: int, f) -> None:
     """Prints the median call in milliseconds, as the Rust bench does."""
     for _ in range(3):
         f()
+    calls = calls_ms(steps, f)
+    print(f"{label}\t{sorted(calls)[steps // 2]:.2f}", flush=True)
+
+
+def calls_ms(count: int, f) -> list:
+    """`count` calls of `f`, each timed, in milliseconds."""
     calls = []
-    for _ in range(steps):
+    for _ in range(count):
         start = time.perf_counter()
         f()
         calls.append((time.perf_counter() - start) * 1000)
-    print(f"{label}\t{sorted(calls)[steps // 2]:.2f}", flush=True)
+    return calls
+
+
+def serve(measurements: dict) -> None:
+    """Answers `<label>\t<calls>` lines from stdin until it closes (see the module's doc)."""
+    for f in measurements.values():
+        for _ in range(3):
+            f()
+    print("ready", flush=True)
+    for line in sys.stdin:
+        label, count = line.rstrip("\n").split("\t")
+        calls = calls_ms(int(count), measurements[label])
+        print(label + "\t" + ",".join(f"{ms:.4f}" for ms in calls), flush=True)
 
 
 def main() -> None:
     parser = argparse.ArgumentParser()
     parser.add_argument("--steps", type=int, default=30)
     parser.add_argument("--threads", type=int, default=2)
+    parser.add_argument("--serve", action="store_true")
     args = parser.parse_args()
     torch.set_num_threads(args.threads)
     torch.manual_seed(0)
@@ -98,14 +125,11 @@ def main() -> None:
         soft_update(target, online, 0.005)
         return loss.item()
 
-    timed("DQN train step (batch 32, n = 8)", args.steps, dqn_step)
     one = torch.rand(1, 8, 60, 80)
 
     def dqn_act():
         with torch.no_grad():
             return online(one).argmax().item()
-
-    timed("DQN act (batch 1, n = 8)", args.steps * 10, dqn_act)
 
     actor, critic = Actor(1), Critic(1)
     actor_t, critic_t = Actor(1), Critic(1)
@@ -113,19 +137,19 @@ def main() -> None:
     critic_t.load_state_dict(critic.state_dict())
     opt_a = torch.optim.Adam(actor.parameters(), lr=1e-4, eps=1e-8)
     opt_c = torch.optim.Adam(critic.parameters(), lr=1e-3, eps=1e-8)
-    s, s2 = torch.rand(64, 1, 60, 80), torch.rand(64, 1, 60, 80)
-    a, r = torch.rand(64, 2), torch.rand(64, 1)
+    s1, s12 = torch.rand(64, 1, 60, 80), torch.rand(64, 1, 60, 80)
+    a1, r1 = torch.rand(64, 2), torch.rand(64, 1)
 
     def ddpg_step():
         with torch.no_grad():
-            y = r + 0.99 * critic_t(s2, actor_t(s2))
-        critic_loss = nn.functional.mse_loss(critic(s, a), y)
+            y = r1 + 0.99 * critic_t(s12, actor_t(s12))
+        critic_loss = nn.functional.mse_loss(critic(s1, a1), y)
         opt_c.zero_grad()
         critic_loss.backward()
         opt_c.step()
         for p in critic.parameters():
             p.requires_grad_(False)
-        actor_loss = -critic(s, actor(s)).mean()
+        actor_loss = -critic(s1, actor(s1)).mean()
         opt_a.zero_grad()
         actor_loss.backward()
         opt_a.step()
@@ -134,7 +158,16 @@ def main() -> None:
         soft_update(actor_t, actor, 0.005)
         soft_update(critic_t, critic, 0.005)
 
-    timed("DDPG train step (batch 64, n = 1)", args.steps, ddpg_step)
+    measurements = {
+        "DQN train step (batch 32, n = 8)": dqn_step,
+        "DQN act (batch 1, n = 8)": dqn_act,
+        "DDPG train step (batch 64, n = 1)": ddpg_step,
+    }
+    if args.serve:
+        serve(measurements)
+        return
+    for label, f in measurements.items():
+        timed(label, args.steps * (10 if "act" in label else 1), f)
 
 
 if __name__ == "__main__":

@@ -6,8 +6,10 @@
 //! docs/BENCHMARKS.md. `MDRL_BENCH_STEPS` sets the timed steps (default 30); each figure is the
 //! median call, with the mean beside it.
 //!
-//! When PyTorch is importable (by `MDRL_TORCH_PYTHON`, default `python3`), the same steps are
-//! timed by `benches/reference/train_step.py` in the same session and the ratios printed.
+//! When PyTorch is importable (by `MDRL_TORCH_PYTHON`, default `python3`), the DQN step, the DQN
+//! act and the DDPG step alternate with the same steps of `benches/reference/train_step.py` in
+//! `MDRL_BENCH_ROUNDS` rounds (default 5) and each ratio is printed with its rounds' range. Then
+//! the fully connected layers at half a batch, against gemm's products for them.
 
 use std::time::Instant;
 
@@ -37,35 +39,128 @@ fn replay(n: usize, capacity: usize) -> Replay {
     replay
 }
 
-/// Runs the PyTorch reference, if PyTorch is there: `label → milliseconds`.
-fn pytorch_reference(steps: usize) -> Option<Vec<(String, f64)>> {
-    let python = std::env::var("MDRL_TORCH_PYTHON").unwrap_or_else(|_| "python3".into());
-    let script = concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../../benches/reference/train_step.py"
-    );
-    let threads = std::env::var("RAYON_NUM_THREADS").unwrap_or_else(|_| "2".into());
-    let output = std::process::Command::new(python)
-        .args([script, "--steps", &steps.to_string(), "--threads", &threads])
-        .output()
-        .ok()?;
-    if !output.status.success() {
-        println!(
-            "(no PyTorch reference: {})",
-            String::from_utf8_lossy(&output.stderr)
-                .lines()
-                .last()
-                .unwrap_or("it failed")
+/// The PyTorch reference (`benches/reference/train_step.py --serve`), kept running so that its
+/// calls can alternate with ours in short rounds.
+struct Reference {
+    child: std::process::Child,
+    input: std::process::ChildStdin,
+    output: std::io::BufReader<std::process::ChildStdout>,
+}
+
+impl Reference {
+    /// Starts the reference by `MDRL_TORCH_PYTHON` (default `python3`) and waits until it has
+    /// built its networks; `None`, with the reason printed, where PyTorch is not there.
+    fn start() -> Option<Self> {
+        use std::io::BufRead;
+        use std::process::{Command, Stdio};
+        let python = std::env::var("MDRL_TORCH_PYTHON").unwrap_or_else(|_| "python3".into());
+        let script = concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../../benches/reference/train_step.py"
         );
-        return None;
+        let threads = std::env::var("RAYON_NUM_THREADS").unwrap_or_else(|_| "2".into());
+        let mut child = match Command::new(&python)
+            .args([script, "--serve", "--threads", &threads])
+            .stdin(Stdio::piped())
+            .stdout(Stdio::piped())
+            .stderr(Stdio::null())
+            .spawn()
+        {
+            Ok(child) => child,
+            Err(e) => {
+                println!("(no PyTorch reference: {python}: {e})");
+                return None;
+            }
+        };
+        let input = child.stdin.take()?;
+        let mut output = std::io::BufReader::new(child.stdout.take()?);
+        let mut line = String::new();
+        if output.read_line(&mut line).ok()? == 0 || line.trim() != "ready" {
+            println!("(no PyTorch reference: {python} could not run {script} with torch)");
+            let _ = child.wait();
+            return None;
+        }
+        Some(Self {
+            child,
+            input,
+            output,
+        })
     }
-    let text = String::from_utf8_lossy(&output.stdout).into_owned();
-    Some(
-        text.lines()
-            .filter_map(|l| l.split_once('\t'))
-            .filter_map(|(k, v)| Some((k.to_string(), v.trim().parse().ok()?)))
-            .collect(),
-    )
+
+    /// `count` calls of the reference's measurement `label`, each in milliseconds.
+    fn calls(&mut self, label: &str, count: usize) -> Vec<f64> {
+        use std::io::{BufRead, Write};
+        writeln!(self.input, "{label}\t{count}").expect("the reference reads its input");
+        let mut line = String::new();
+        self.output
+            .read_line(&mut line)
+            .expect("the reference answers");
+        let (answered, calls) = line
+            .trim_end()
+            .split_once('\t')
+            .expect("an answer is <label>\\t<calls>");
+        assert_eq!(answered, label, "the reference answers what was asked");
+        calls
+            .split(',')
+            .map(|ms| ms.parse().expect("a call's milliseconds"))
+            .collect()
+    }
+}
+
+impl Drop for Reference {
+    fn drop(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
+
+/// The median of some call times.
+fn median(calls: &mut [f64]) -> f64 {
+    calls.sort_by(f64::total_cmp);
+    calls[calls.len() / 2]
+}
+
+/// How many rounds a paired measurement alternates (`MDRL_BENCH_ROUNDS`, default 5).
+fn rounds() -> usize {
+    std::env::var("MDRL_BENCH_ROUNDS")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .filter(|&r| r > 0)
+        .unwrap_or(5)
+}
+
+/// Times `f` against the reference's `label` in alternating rounds: ours `per_round` calls,
+/// then the reference's, `rounds()` times, after three calls of ours for warm-up. Prints the
+/// median of all our calls, of all the reference's, their ratio, and the lowest and highest of
+/// the rounds' own ratios. A burst of the machine's neighbours falls on both sides alike, where
+/// one block of ours followed by one block of theirs minutes later let it fall on one side only:
+/// the same binary's ratio then moved by 0.2 to 0.3 between runs (docs/BENCHMARKS.md).
+fn paired(label: &str, per_round: usize, reference: &mut Reference, f: &mut dyn FnMut()) {
+    for _ in 0..3 {
+        f();
+    }
+    let (mut ours, mut theirs, mut ratios) = (Vec::new(), Vec::new(), Vec::new());
+    for _ in 0..rounds() {
+        let mut round: Vec<f64> = (0..per_round)
+            .map(|_| {
+                let start = Instant::now();
+                f();
+                start.elapsed().as_secs_f64() * 1000.0
+            })
+            .collect();
+        let mut other = reference.calls(label, per_round);
+        ratios.push(median(&mut round) / median(&mut other));
+        ours.extend(round);
+        theirs.extend(other);
+    }
+    let (ours, theirs) = (median(&mut ours), median(&mut theirs));
+    let (low, high) = ratios
+        .iter()
+        .fold((f64::INFINITY, 0.0f64), |(l, h), &r| (l.min(r), h.max(r)));
+    println!(
+        "{label:<48} {ours:8.2} ms   PyTorch {theirs:8.2} ms   ratio {:.2} (rounds {low:.2} to {high:.2})",
+        ours / theirs
+    );
 }
 
 /// The process's peak resident memory (Linux `VmHWM`).
@@ -102,6 +197,17 @@ fn time(label: &str, steps: usize, mut f: impl FnMut()) -> f64 {
     let (median, mean) = median_and_mean(steps, &mut f);
     println!("{label:<48} {median:8.2} ms   (mean {mean:.2})");
     median
+}
+
+/// `steps` calls of `f`: alternated with the PyTorch reference's calls of the same `label` in
+/// rounds ([`paired`]) where the reference runs, else alone ([`time`]).
+fn measure(label: &str, steps: usize, reference: &mut Option<Reference>, f: &mut dyn FnMut()) {
+    match reference {
+        Some(reference) => paired(label, steps.div_ceil(rounds()), reference, f),
+        None => {
+            time(label, steps, f);
+        }
+    }
 }
 
 /// Each convolution of the DQN (batch 32, n = 8) through burn's conv2d and through the custom
@@ -147,6 +253,96 @@ fn conv_layers(steps: usize, device: &Device) {
     }
 }
 
+/// The DQN's fully connected layers at half a batch (16 rows, what each half of an update runs)
+/// on one thread, as each half runs them: burn's `Linear` forward alone, and forward + backward
+/// under autodiff (weight, bias and input gradients), against the three matrix products that
+/// pass needs, done directly by gemm on the same thread (forward, weight gradient, input
+/// gradient): the floor for these shapes.
+fn linear_layers(steps: usize, device: &Device) {
+    use burn::nn::LinearConfig;
+    use burn::tensor::{Distribution, Tensor};
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .unwrap();
+    println!("\nfully connected layers, 16 rows on one thread (burn / three gemm products)");
+    for (label, inputs, outputs) in [("fc1 1536→512", 1536, 512), ("fc2 512→256", 512, 256)] {
+        let rows = 16;
+        let train = device.clone().autodiff();
+        let layer = LinearConfig::new(inputs, outputs).init(&train);
+        let plain = layer.valid();
+        let x = Tensor::<2>::random([rows, inputs], Distribution::Uniform(0.0, 1.0), device);
+        let quiet = |f: &mut (dyn FnMut() + Send)| pool.install(|| median_and_mean(steps, f).0);
+        let fwd = quiet(&mut || drop(plain.forward(x.clone()).into_data()));
+        let xt = || Tensor::<2>::from_data(x.clone().into_data(), &train).require_grad();
+        let bwd = quiet(&mut || drop(layer.forward(xt()).sum().backward()));
+        let a = vec![0.5f32; rows * inputs];
+        let w = vec![0.25f32; inputs * outputs];
+        let g = vec![1.0f32; rows * outputs];
+        let mut y = vec![0.0f32; rows * outputs];
+        let mut gw = vec![0.0f32; inputs * outputs];
+        let mut gx = vec![0.0f32; rows * inputs];
+        // dst (m × n, row-major) = lhs (m × k, strides rs, cs) × rhs (k × n, strides rs, cs)
+        let product = |m: usize,
+                       n: usize,
+                       k: usize,
+                       dst: &mut [f32],
+                       lhs: (&[f32], isize, isize),
+                       rhs: (&[f32], isize, isize)| unsafe {
+            gemm::gemm(
+                m,
+                n,
+                k,
+                dst.as_mut_ptr(),
+                1,
+                n as isize,
+                false,
+                lhs.0.as_ptr(),
+                lhs.2,
+                lhs.1,
+                rhs.0.as_ptr(),
+                rhs.2,
+                rhs.1,
+                0.0,
+                1.0,
+                false,
+                false,
+                false,
+                gemm::Parallelism::None,
+            )
+        };
+        let raw = quiet(&mut || {
+            product(
+                rows,
+                outputs,
+                inputs,
+                &mut y,
+                (&a, inputs as isize, 1),
+                (&w, outputs as isize, 1),
+            );
+            product(
+                inputs,
+                outputs,
+                rows,
+                &mut gw,
+                (&a, 1, inputs as isize),
+                (&g, outputs as isize, 1),
+            );
+            product(
+                rows,
+                inputs,
+                outputs,
+                &mut gx,
+                (&g, outputs as isize, 1),
+                (&w, 1, outputs as isize),
+            );
+        });
+        println!(
+            "  {label:<28} forward {fwd:6.3} ms   forward + backward {bwd:6.3} ms   three gemm products {raw:6.3} ms"
+        );
+    }
+}
+
 fn main() {
     if std::env::args().any(|a| a == "--list") {
         return; // `cargo bench -- --list` (libtest's protocol): nothing to list
@@ -166,7 +362,7 @@ fn main() {
 
     // Every backend asked for (`MDRL_BENCH_BACKENDS=flex,tch_cpu,wgpu`) that this build has.
     let asked = std::env::var("MDRL_BENCH_BACKENDS").unwrap_or_else(|_| "flex".into());
-    let mut ours: Vec<(String, &str, f64)> = Vec::new();
+    let mut reference = Reference::start();
     for name in asked.split(',') {
         let Some(kind) = BackendKind::from_name(name.trim()) else {
             println!("(no backend named {name})");
@@ -181,11 +377,15 @@ fn main() {
         };
         println!("\nbackend {}", kind.name());
         let mut dqn = DqnAgent::new(DqnConfig::default(), n, &device, &mut rng);
-        let ms = time("DQN train step (batch 32, n = 8)", steps, || {
-            dqn_memory.sample(&mut rng, 32, &mut batch);
-            dqn.learn(&mut batch);
-        });
-        ours.push((kind.name().into(), "DQN train step (batch 32, n = 8)", ms));
+        measure(
+            "DQN train step (batch 32, n = 8)",
+            steps,
+            &mut reference,
+            &mut || {
+                dqn_memory.sample(&mut rng, 32, &mut batch);
+                dqn.learn(&mut batch);
+            },
+        );
         if kind == BackendKind::Flex {
             // flex's default is two half-batch passes at once (data_parallel); the one pass
             // over the whole batch, with flex's per-operation threads, for comparison.
@@ -204,17 +404,25 @@ fn main() {
             target = Some(blended);
         });
         let state = vec![0.5f32; n * FRAME_LEN];
-        let ms = time("DQN act (batch 1, n = 8)", steps * 10, || {
-            std::hint::black_box(dqn.q_values(&state));
-        });
-        ours.push((kind.name().into(), "DQN act (batch 1, n = 8)", ms));
+        measure(
+            "DQN act (batch 1, n = 8)",
+            steps * 10,
+            &mut reference,
+            &mut || {
+                std::hint::black_box(dqn.q_values(&state));
+            },
+        );
 
         let mut ddpg = DdpgAgent::new(DdpgConfig::default(), 1, &device, &mut rng);
-        let ms = time("DDPG train step (batch 64, n = 1)", steps, || {
-            ddpg_memory.sample(&mut rng, 64, &mut batch);
-            ddpg.learn(&mut batch);
-        });
-        ours.push((kind.name().into(), "DDPG train step (batch 64, n = 1)", ms));
+        measure(
+            "DDPG train step (batch 64, n = 1)",
+            steps,
+            &mut reference,
+            &mut || {
+                ddpg_memory.sample(&mut rng, 64, &mut batch);
+                ddpg.learn(&mut batch);
+            },
+        );
         if kind == BackendKind::Flex {
             ddpg.set_split(false);
             time("  the same as one pass (no halves)", steps, || {
@@ -238,6 +446,7 @@ fn main() {
     );
 
     conv_layers(steps, &cpu_device());
+    linear_layers(steps, &cpu_device());
 
     // Long-term memory at the paper's size, filled, and what the process holds at its peak.
     let full = replay(8, 50_000);
@@ -248,16 +457,4 @@ fn main() {
         peak_rss().unwrap_or_else(|| "unknown".into())
     );
     drop(full);
-
-    if let Some(reference) = pytorch_reference(steps) {
-        println!("\nPyTorch reference on the CPU, same session:");
-        for (backend, label, ms) in &ours {
-            if let Some((_, torch_ms)) = reference.iter().find(|(l, _)| l == label) {
-                println!(
-                    "{label:<48} {torch_ms:8.2} ms   {backend} / PyTorch = {:.2}",
-                    ms / torch_ms
-                );
-            }
-        }
-    }
 }

@@ -226,14 +226,15 @@ impl Replay {
         (0..self.stack as u64).map(move |age| self.frame(newest.saturating_sub(age).max(floor)))
     }
 
-    /// Writes the state of transition `k` (absolute index) and the state `steps` transitions
-    /// later, normalised into `state` and `next` (each n × 4,800 values).
-    fn write_transition(&self, k: u64, steps: u64, state: &mut [f32], next: &mut [f32]) {
+    /// Appends the state of transition `k` (absolute index) and the state `steps` transitions
+    /// later, normalised, to `state` and `next` (n × 4,800 values each). Appended, not written
+    /// into zeroed buffers: the batch's buffers leave with each update (`Batch::take_states`),
+    /// and zeroing 2 × 4.9 MB before overwriting it took 1.4 % of a DQN step (a profile of the
+    /// bench, docs/BENCHMARKS.md).
+    fn append_transition(&self, k: u64, steps: u64, state: &mut Vec<f32>, next: &mut Vec<f32>) {
         for (frames, out) in [(self.stack_of(k), state), (self.stack_of(k + steps), next)] {
-            for (frame, chunk) in frames.zip(out.chunks_exact_mut(FRAME_LEN)) {
-                for (value, &byte) in chunk.iter_mut().zip(frame) {
-                    *value = f32::from(byte) * (1.0 / 255.0);
-                }
+            for frame in frames {
+                out.extend(frame.iter().map(|&byte| f32::from(byte) * (1.0 / 255.0)));
             }
         }
     }
@@ -273,8 +274,10 @@ impl Replay {
         assert!(!self.is_empty(), "cannot sample an empty replay");
         assert!(steps >= 1, "a return takes at least one step");
         let per_state = self.stack * FRAME_LEN;
-        batch.states.resize(size * per_state, 0.0);
-        batch.next_states.resize(size * per_state, 0.0);
+        batch.states.clear();
+        batch.next_states.clear();
+        batch.states.reserve(size * per_state);
+        batch.next_states.reserve(size * per_state);
         batch.actions.clear();
         batch.rewards.clear();
         batch.discounts.clear();
@@ -282,7 +285,7 @@ impl Replay {
         batch.forward_closed.clear();
         batch.size = size;
         let len = self.len() as u32;
-        for b in 0..size {
+        for _ in 0..size {
             let mut k = self.absolute_index(rng.below(len) as usize);
             // A break is no move: draw again (a bounded number of times, for a memory of
             // breaks alone, which no run reaches learning with).
@@ -299,13 +302,7 @@ impl Replay {
                 discount *= gamma;
                 m += 1;
             }
-            let range = b * per_state..(b + 1) * per_state;
-            self.write_transition(
-                k,
-                m,
-                &mut batch.states[range.clone()],
-                &mut batch.next_states[range],
-            );
+            self.append_transition(k, m, &mut batch.states, &mut batch.next_states);
             batch.actions.push(action);
             batch.rewards.push(ret);
             if steps > 1 {

@@ -24,9 +24,9 @@ impl FastConv for Flex {
         let mut out = vec![0.0; shape.output_len()];
         kernels::forward(
             &shape,
-            f32s(&x.to_contiguous()),
-            f32s(&weight.to_contiguous()),
-            f32s(&bias.to_contiguous()),
+            f32s(&as_f32(x)),
+            f32s(&as_f32(weight)),
+            f32s(&as_f32(bias)),
             &mut out,
         );
         tensor(
@@ -103,8 +103,18 @@ fn conv_shape(x: &[usize], weight: &[usize], stride: usize) -> ConvShape {
     }
 }
 
-/// Contiguous `f32` (a gradient may arrive in another float type under mixed precision).
+/// A tensor whose values [`f32s`] can read in order: `t` itself where it already is a
+/// contiguous `f32` view, a contiguous `f32` copy otherwise (a gradient may arrive in another
+/// float type under mixed precision).
+///
+/// Why not `to_contiguous` alone: flex copies any view that does not start its buffer or does
+/// not fill it, and each half of a data-parallel update is such a view of the batch
+/// (`data_parallel.rs`), so every convolution copied its 2.5 MB input state, forward and again
+/// backward, into freshly allocated (page-faulting) memory.
 fn as_f32(t: FlexTensor) -> FlexTensor {
+    if t.dtype() == DType::F32 && t.as_slice::<f32>().is_some() {
+        return t;
+    }
     let t = t.to_contiguous();
     if t.dtype() == DType::F32 {
         t

@@ -104,6 +104,27 @@ mod tests {
         close(conv2d(&layer, x.clone()), layer.forward(x));
     }
 
+    /// A half of a batch, as a data-parallel update hands it over, is a view that starts inside
+    /// its buffer (the second half) or stops short of its end (the first): both are read from
+    /// where they start, forward and for the weight gradient, not copied and not misread.
+    #[test]
+    fn a_view_into_a_batch_is_read_where_it_starts() {
+        let device = Device::flex().autodiff();
+        let layer = Conv2dConfig::new([5, 6], [4, 4])
+            .with_stride([2, 2])
+            .init(&device);
+        let batch = Tensor::<4>::random([5, 5, 14, 19], Distribution::Uniform(-1.0, 1.0), &device);
+        for (start, rows) in [(0, 3), (3, 2)] {
+            let view = || batch.clone().narrow(0, start, rows);
+            close(conv2d(&layer, view()), layer.forward(view()));
+            let weight_grad = |y: Tensor<4>| layer.weight.val().grad(&y.sum().backward()).unwrap();
+            close(
+                weight_grad(conv2d(&layer, view())),
+                weight_grad(layer.forward(view())),
+            );
+        }
+    }
+
     /// Gradients of weight, bias and input through autodiff equal those of burn's conv2d.
     #[test]
     fn gradients_equal_burns_conv2d() {
