@@ -18,6 +18,8 @@ use clap::Parser;
 use crate::cli::{Cli, Command};
 
 fn main() -> ExitCode {
+    // Training allocates and frees megabyte buffers every update; keep them for reuse.
+    mdrl_learn::allocator::keep_freed_memory();
     let cli = match Cli::try_parse() {
         Ok(cli) => cli,
         Err(error) => return cli::report_usage_error(error),

@@ -347,6 +347,8 @@ fn main() {
     if std::env::args().any(|a| a == "--list") {
         return; // `cargo bench -- --list` (libtest's protocol): nothing to list
     }
+    // As `mdrl` does at its start, so that the step is timed as a run takes it.
+    mdrl_learn::allocator::keep_freed_memory();
     let steps: usize = std::env::var("MDRL_BENCH_STEPS")
         .ok()
         .and_then(|s| s.parse().ok())

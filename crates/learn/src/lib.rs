@@ -6,6 +6,7 @@
 //! networks, replay and acting build for `wasm32` too.
 #![warn(missing_docs)]
 
+pub mod allocator;
 pub mod checkpoint;
 pub mod container;
 pub mod crc32;
