@@ -253,6 +253,46 @@ fn conv_layers(steps: usize, device: &Device) {
     }
 }
 
+/// `dst = lhs × rhs` by gemm on the calling thread: `dst` row-major `[m, n]`, `lhs` an
+/// `m × inner` view and `rhs` an `inner × n` view of their slices, each with its (row, column)
+/// strides.
+fn gemm_product(
+    dst: &mut [f32],
+    [m, n]: [usize; 2],
+    (lhs, [lhs_row, lhs_col]): (&[f32], [usize; 2]),
+    (rhs, [rhs_row, rhs_col]): (&[f32], [usize; 2]),
+    inner: usize,
+) {
+    assert_eq!(dst.len(), m * n);
+    assert!((m - 1) * lhs_row + (inner - 1) * lhs_col < lhs.len());
+    assert!((inner - 1) * rhs_row + (n - 1) * rhs_col < rhs.len());
+    // SAFETY: the asserts keep every element gemm reads inside `lhs` and `rhs`, and every one it
+    // writes inside `dst`, which nothing else borrows.
+    unsafe {
+        gemm::gemm(
+            m,
+            n,
+            inner,
+            dst.as_mut_ptr(),
+            1,
+            n as isize,
+            false,
+            lhs.as_ptr(),
+            lhs_col as isize,
+            lhs_row as isize,
+            rhs.as_ptr(),
+            rhs_col as isize,
+            rhs_row as isize,
+            0.0,
+            1.0,
+            false,
+            false,
+            false,
+            gemm::Parallelism::None,
+        )
+    }
+}
+
 /// The DQN's fully connected layers at half a batch (16 rows, what each half of an update runs)
 /// on one thread, as each half runs them: burn's `Linear` forward alone, and forward + backward
 /// under autodiff (weight, bias and input gradients), against the three matrix products that
@@ -282,60 +322,11 @@ fn linear_layers(steps: usize, device: &Device) {
         let mut y = vec![0.0f32; rows * outputs];
         let mut gw = vec![0.0f32; inputs * outputs];
         let mut gx = vec![0.0f32; rows * inputs];
-        // dst (m × n, row-major) = lhs (m × k, strides rs, cs) × rhs (k × n, strides rs, cs)
-        let product = |m: usize,
-                       n: usize,
-                       k: usize,
-                       dst: &mut [f32],
-                       lhs: (&[f32], isize, isize),
-                       rhs: (&[f32], isize, isize)| unsafe {
-            gemm::gemm(
-                m,
-                n,
-                k,
-                dst.as_mut_ptr(),
-                1,
-                n as isize,
-                false,
-                lhs.0.as_ptr(),
-                lhs.2,
-                lhs.1,
-                rhs.0.as_ptr(),
-                rhs.2,
-                rhs.1,
-                0.0,
-                1.0,
-                false,
-                false,
-                false,
-                gemm::Parallelism::None,
-            )
-        };
+        let (k, n) = (inputs, outputs);
         let raw = quiet(&mut || {
-            product(
-                rows,
-                outputs,
-                inputs,
-                &mut y,
-                (&a, inputs as isize, 1),
-                (&w, outputs as isize, 1),
-            );
-            product(
-                inputs,
-                outputs,
-                rows,
-                &mut gw,
-                (&a, 1, inputs as isize),
-                (&g, outputs as isize, 1),
-            );
-            product(
-                rows,
-                inputs,
-                outputs,
-                &mut gx,
-                (&g, outputs as isize, 1),
-                (&w, 1, outputs as isize),
-            );
+            gemm_product(&mut y, [rows, n], (&a, [k, 1]), (&w, [n, 1]), k); // x·W
+            gemm_product(&mut gw, [k, n], (&a, [1, k]), (&g, [n, 1]), rows); // xᵀ·g
+            gemm_product(&mut gx, [rows, k], (&g, [n, 1]), (&w, [1, n]), n); // g·Wᵀ
         });
         println!(
             "  {label:<28} forward {fwd:6.3} ms   forward + backward {bwd:6.3} ms   three gemm products {raw:6.3} ms"
