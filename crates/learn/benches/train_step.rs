@@ -141,13 +141,7 @@ fn paired(label: &str, per_round: usize, reference: &mut Reference, f: &mut dyn 
     }
     let (mut ours, mut theirs, mut ratios) = (Vec::new(), Vec::new(), Vec::new());
     for _ in 0..rounds() {
-        let mut round: Vec<f64> = (0..per_round)
-            .map(|_| {
-                let start = Instant::now();
-                f();
-                start.elapsed().as_secs_f64() * 1000.0
-            })
-            .collect();
+        let mut round = calls_ms(per_round, f);
         let mut other = reference.calls(label, per_round);
         ratios.push(median(&mut round) / median(&mut other));
         ours.extend(round);
@@ -161,6 +155,17 @@ fn paired(label: &str, per_round: usize, reference: &mut Reference, f: &mut dyn 
         "{label:<48} {ours:8.2} ms   PyTorch {theirs:8.2} ms   ratio {:.2} (rounds {low:.2} to {high:.2})",
         ours / theirs
     );
+}
+
+/// `count` calls of `f`, each timed, in milliseconds.
+fn calls_ms(count: usize, f: &mut dyn FnMut()) -> Vec<f64> {
+    (0..count)
+        .map(|_| {
+            let start = Instant::now();
+            f();
+            start.elapsed().as_secs_f64() * 1000.0
+        })
+        .collect()
 }
 
 /// The process's peak resident memory (Linux `VmHWM`).
@@ -180,13 +185,7 @@ fn median_and_mean(steps: usize, f: &mut dyn FnMut()) -> (f64, f64) {
     for _ in 0..3 {
         f();
     }
-    let mut calls: Vec<f64> = (0..steps)
-        .map(|_| {
-            let start = Instant::now();
-            f();
-            start.elapsed().as_secs_f64() * 1000.0
-        })
-        .collect();
+    let mut calls = calls_ms(steps, f);
     let mean = calls.iter().sum::<f64>() / steps as f64;
     calls.sort_by(f64::total_cmp);
     (calls[steps / 2], mean)
