@@ -4,8 +4,8 @@
 //! (4.9 MB each for s and s′ at n = 8), the first layer's weight gradient (3 MB), and what the
 //! autodiff graph holds between the passes. glibc's allocator hands blocks that large out as
 //! fresh mappings and gives them back to the kernel when freed, so the next update touches new
-//! pages: in a profile of a real `dqn-n8` run, page faults and the unmapping that precedes them
-//! took 7 % of the time (docs/BENCHMARKS.md). Raised thresholds keep those blocks in the heap,
+//! pages: in a profile of a real `dqn-n8` run, page faults took 5.8 % of the samples and `free`
+//! (the unmapping) 3 % (docs/BENCHMARKS.md). Raised thresholds keep those blocks in the heap,
 //! where the next update reuses them already mapped.
 
 /// Blocks up to this size come from the heap, not from a mapping of their own: glibc's largest
