@@ -137,19 +137,20 @@ def main() -> None:
     critic_t.load_state_dict(critic.state_dict())
     opt_a = torch.optim.Adam(actor.parameters(), lr=1e-4, eps=1e-8)
     opt_c = torch.optim.Adam(critic.parameters(), lr=1e-3, eps=1e-8)
-    s1, s12 = torch.rand(64, 1, 60, 80), torch.rand(64, 1, 60, 80)
-    a1, r1 = torch.rand(64, 2), torch.rand(64, 1)
+    # Names of their own: the DQN's closures read `s`, `s2`, `a` and `r` when they run.
+    ds, ds2 = torch.rand(64, 1, 60, 80), torch.rand(64, 1, 60, 80)
+    da, dr = torch.rand(64, 2), torch.rand(64, 1)
 
     def ddpg_step():
         with torch.no_grad():
-            y = r1 + 0.99 * critic_t(s12, actor_t(s12))
-        critic_loss = nn.functional.mse_loss(critic(s1, a1), y)
+            y = dr + 0.99 * critic_t(ds2, actor_t(ds2))
+        critic_loss = nn.functional.mse_loss(critic(ds, da), y)
         opt_c.zero_grad()
         critic_loss.backward()
         opt_c.step()
         for p in critic.parameters():
             p.requires_grad_(False)
-        actor_loss = -critic(s1, actor(s1)).mean()
+        actor_loss = -critic(ds, actor(ds)).mean()
         opt_a.zero_grad()
         actor_loss.backward()
         opt_a.step()

@@ -187,8 +187,7 @@ fn median_and_mean(steps: usize, f: &mut dyn FnMut()) -> (f64, f64) {
     }
     let mut calls = calls_ms(steps, f);
     let mean = calls.iter().sum::<f64>() / steps as f64;
-    calls.sort_by(f64::total_cmp);
-    (calls[steps / 2], mean)
+    (median(&mut calls), mean)
 }
 
 /// Prints the median and the mean of `steps` calls of `f`; returns the median.
@@ -252,54 +251,15 @@ fn conv_layers(steps: usize, device: &Device) {
     }
 }
 
-/// `dst = lhs × rhs` by gemm on the calling thread: `dst` row-major `[m, n]`, `lhs` an
-/// `m × inner` view and `rhs` an `inner × n` view of their slices, each with its (row, column)
-/// strides.
-fn gemm_product(
-    dst: &mut [f32],
-    [m, n]: [usize; 2],
-    (lhs, [lhs_row, lhs_col]): (&[f32], [usize; 2]),
-    (rhs, [rhs_row, rhs_col]): (&[f32], [usize; 2]),
-    inner: usize,
-) {
-    assert_eq!(dst.len(), m * n);
-    assert!((m - 1) * lhs_row + (inner - 1) * lhs_col < lhs.len());
-    assert!((inner - 1) * rhs_row + (n - 1) * rhs_col < rhs.len());
-    // SAFETY: the asserts keep every element gemm reads inside `lhs` and `rhs`, and every one it
-    // writes inside `dst`, which nothing else borrows.
-    unsafe {
-        gemm::gemm(
-            m,
-            n,
-            inner,
-            dst.as_mut_ptr(),
-            1,
-            n as isize,
-            false,
-            lhs.as_ptr(),
-            lhs_col as isize,
-            lhs_row as isize,
-            rhs.as_ptr(),
-            rhs_col as isize,
-            rhs_row as isize,
-            0.0,
-            1.0,
-            false,
-            false,
-            false,
-            gemm::Parallelism::None,
-        )
-    }
-}
-
 /// The DQN's fully connected layers at half a batch (16 rows, what each half of an update runs)
 /// on one thread, as each half runs them: burn's `Linear` forward alone, and forward + backward
 /// under autodiff (weight, bias and input gradients), against the three matrix products that
-/// pass needs, done directly by gemm on the same thread (forward, weight gradient, input
-/// gradient): the floor for these shapes.
+/// pass needs, done by the convolutions' own gemm call on the same thread (forward, weight
+/// gradient, input gradient): the floor for these shapes.
 fn linear_layers(steps: usize, device: &Device) {
     use burn::nn::LinearConfig;
     use burn::tensor::{Distribution, Tensor};
+    use mdrl_learn::fast_conv::kernels::{Matrix, Product, matmul_as};
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(1)
         .build()
@@ -322,10 +282,21 @@ fn linear_layers(steps: usize, device: &Device) {
         let mut gw = vec![0.0f32; inputs * outputs];
         let mut gx = vec![0.0f32; rows * inputs];
         let (k, n) = (inputs, outputs);
+        // The convolutions' own product (`fast_conv::kernels`), on this thread only.
+        let one_thread = Product {
+            threaded: false,
+            accumulate: false,
+        };
         let raw = quiet(&mut || {
-            gemm_product(&mut y, [rows, n], (&a, [k, 1]), (&w, [n, 1]), k); // x·W
-            gemm_product(&mut gw, [k, n], (&a, [1, k]), (&g, [n, 1]), rows); // xᵀ·g
-            gemm_product(&mut gx, [rows, k], (&g, [n, 1]), (&w, [1, n]), n); // g·Wᵀ
+            // Views (data, rows, cols, row stride, column stride) of x, W and g, row-major.
+            let (x, x_t) = (
+                Matrix::new(&a, rows, k, k, 1),
+                Matrix::new(&a, k, rows, 1, k),
+            );
+            let (w_view, w_t) = (Matrix::new(&w, k, n, n, 1), Matrix::new(&w, n, k, 1, n));
+            matmul_as(one_thread, x, w_view, &mut y); // x·W
+            matmul_as(one_thread, x_t, Matrix::new(&g, rows, n, n, 1), &mut gw); // xᵀ·g
+            matmul_as(one_thread, Matrix::new(&g, rows, n, n, 1), w_t, &mut gx); // g·Wᵀ
         });
         println!(
             "  {label:<28} forward {fwd:6.3} ms   forward + backward {bwd:6.3} ms   three gemm products {raw:6.3} ms"

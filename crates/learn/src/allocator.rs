@@ -13,14 +13,13 @@
 #[cfg(all(target_os = "linux", target_env = "gnu"))]
 const HEAP_UP_TO: i32 = 32 << 20;
 
-/// The heap gives memory back to the kernel only when this much lies free at its top: about a
-/// full update's worth of buffers, so a process keeps what the next update will ask for again.
+/// The heap gives memory back to the kernel only when this much lies free at its top: several
+/// times the buffers one update frees (above), so a process keeps what the next update asks for.
 #[cfg(all(target_os = "linux", target_env = "gnu"))]
 const TRIM_ABOVE: i32 = 256 << 20;
 
 /// Makes freed blocks of up to 32 MiB stay in the process for reuse, on Linux with glibc; a
-/// no-op elsewhere (other allocators keep freed memory by themselves, and the browser does not
-/// train). Returns whether the allocator took both settings. Call it once, at the start of the
+/// no-op elsewhere (no other platform was profiled, and the browser does not train). Returns whether the allocator took both settings. Call it once, at the start of the
 /// process, before the threads that train exist.
 pub fn keep_freed_memory() -> bool {
     #[cfg(all(target_os = "linux", target_env = "gnu"))]

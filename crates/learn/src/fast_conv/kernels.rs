@@ -359,7 +359,8 @@ pub(super) fn for_each_sample(
 }
 
 /// A read-only matrix view: `rows × cols`, element (i, j) at `i · row_stride + j · col_stride`.
-pub(super) struct Matrix<'a> {
+/// Public for the bench, which times the products of the fully connected layers through it.
+pub struct Matrix<'a> {
     data: &'a [f32],
     rows: usize,
     cols: usize,
@@ -368,7 +369,8 @@ pub(super) struct Matrix<'a> {
 }
 
 impl<'a> Matrix<'a> {
-    pub(super) fn new(
+    /// A view of `data`; panics unless every element of the view lies inside it.
+    pub fn new(
         data: &'a [f32],
         rows: usize,
         cols: usize,
@@ -399,12 +401,14 @@ impl<'a> Matrix<'a> {
     }
 }
 
-/// How [`matmul`] runs: on every core (where there are threads) or on the calling thread
+/// How [`matmul_as`] runs: on every core (where there are threads) or on the calling thread
 /// only, and whether it adds to `dst` or overwrites it.
 #[derive(Clone, Copy)]
-pub(super) struct Product {
-    pub(super) threaded: bool,
-    pub(super) accumulate: bool,
+pub struct Product {
+    /// On every core (rayon), or on the calling thread only.
+    pub threaded: bool,
+    /// `dst += lhs × rhs` instead of `dst = lhs × rhs`.
+    pub accumulate: bool,
 }
 
 impl Product {
@@ -420,8 +424,9 @@ pub(super) fn matmul(lhs: Matrix<'_>, rhs: Matrix<'_>, dst: &mut [f32]) {
     matmul_as(Product::PARALLEL, lhs, rhs, dst);
 }
 
-/// `dst = lhs × rhs`, or `dst += lhs × rhs`, run as `how` says.
-pub(super) fn matmul_as(how: Product, lhs: Matrix<'_>, rhs: Matrix<'_>, dst: &mut [f32]) {
+/// `dst = lhs × rhs`, or `dst += lhs × rhs`, run as `how` says; `dst` row-major
+/// `[lhs.rows, rhs.cols]`.
+pub fn matmul_as(how: Product, lhs: Matrix<'_>, rhs: Matrix<'_>, dst: &mut [f32]) {
     assert_eq!(lhs.cols, rhs.rows, "inner dimensions agree");
     let (m, k, n) = (lhs.rows, lhs.cols, rhs.cols);
     assert_eq!(dst.len(), m * n, "destination size");
