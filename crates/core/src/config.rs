@@ -309,6 +309,15 @@ pub struct RewardConfig {
     /// hand-written wanderer commits to a direction for a few steps. 0 in the paper's reward.
     #[cfg_attr(feature = "openapi", schema(minimum = 0.0))]
     pub reversal_penalty: f32,
+    /// Paid per metre a step brings the body nearer to the nearest floor the camera has seen
+    /// open and the body has not entered within the novelty window (`crate::frontier_band`),
+    /// measured on the memory as it was when the action was chosen, so the step that enters
+    /// that floor is paid in full and no later change of the memory is paid at all. The
+    /// novelty bonus pays for new floor only once the body is on it; at γ = 0.9 a cell 2 m
+    /// off is worth 0.9⁴⁰ of its bonus, and this pays for heading there on every step of the
+    /// way (docs/DECISIONS.md, "Progress towards new floor"). 0 in the paper's reward.
+    #[cfg_attr(feature = "openapi", schema(minimum = 0.0))]
+    pub frontier_progress: f32,
 }
 
 impl Default for RewardConfig {
@@ -321,6 +330,7 @@ impl Default for RewardConfig {
             novelty_cell_m: 0.25,
             novelty_window_steps: 0,
             reversal_penalty: 0.0,
+            frontier_progress: 0.0,
         }
     }
 }
@@ -333,6 +343,7 @@ impl RewardConfig {
         non_negative("continuous_turn_penalty", self.continuous_turn_penalty)?;
         non_negative("novelty_bonus", self.novelty_bonus)?;
         non_negative("reversal_penalty", self.reversal_penalty)?;
+        non_negative("frontier_progress", self.frontier_progress)?;
         positive("novelty_cell_m", self.novelty_cell_m)?;
         if self.novelty_cell_m < 0.01 {
             return Err(ConfigError::new(

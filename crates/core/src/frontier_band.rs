@@ -102,6 +102,55 @@ pub fn column_of(bearing: f32) -> usize {
     (column.max(0.0) as usize).min(FRAME_WIDTH - 1)
 }
 
+/// How far the body at `pose` is from the nearest floor cell it has seen open and not entered
+/// within the novelty window, metres, capped at [`FRONTIER_RANGE_M`] (also where there is none
+/// within it): the distance that `reward.frontier_progress` pays the body to shorten
+/// (`crate::reward::frontier_progress`).
+pub fn nearest_novel_m(
+    pose: Pose,
+    seen: &SeenFloor,
+    memory: &NoveltyMemory,
+    step: u64,
+    reward: &RewardConfig,
+) -> f32 {
+    let mut nearest = FRONTIER_RANGE_M;
+    for_novel_seen_cells(pose, seen, memory, step, reward, |_, _, distance| {
+        nearest = nearest.min(distance);
+    });
+    nearest
+}
+
+/// Calls `visit(dx, dy, distance)` for each cell within [`FRONTIER_RANGE_M`] of `pose` that
+/// `seen` holds and that is novel at `step` (`dx`, `dy`: its centre less the body's position).
+fn for_novel_seen_cells(
+    pose: Pose,
+    seen: &SeenFloor,
+    memory: &NoveltyMemory,
+    step: u64,
+    reward: &RewardConfig,
+    mut visit: impl FnMut(f32, f32, f32),
+) {
+    let cell_m = reward.novelty_cell_m;
+    let (cx, cy) = cell_of(pose.x, pose.y, cell_m);
+    let reach = (FRONTIER_RANGE_M / cell_m).ceil() as i32;
+    for gy in cy - reach..=cy + reach {
+        for gx in cx - reach..=cx + reach {
+            if !seen.cells.contains(&(gx, gy)) {
+                continue;
+            }
+            // The cell's centre.
+            let x = (gx as f32 + 0.5) * cell_m;
+            let y = (gy as f32 + 0.5) * cell_m;
+            let (dx, dy) = (x - pose.x, y - pose.y);
+            let distance = (dx * dx + dy * dy).sqrt();
+            if distance > FRONTIER_RANGE_M || !memory.is_novel_at(x, y, step, reward) {
+                continue;
+            }
+            visit(dx, dy, distance);
+        }
+    }
+}
+
 /// Writes the frontier band into `fusion.frontier_rows` rows of `frame` below the visit band's
 /// (nothing when 0), for a body at `pose` after step `step` that has seen `seen` and whose
 /// visits `memory` holds (cells and window as the novelty bonus has them, in `reward`).
@@ -118,28 +167,12 @@ pub fn draw(
     if rows == 0 {
         return;
     }
-    let cell_m = reward.novelty_cell_m;
     // The nearest novel seen cell per column, metres.
     let mut nearest = [f32::INFINITY; FRAME_WIDTH];
-    let (cx, cy) = cell_of(pose.x, pose.y, cell_m);
-    let reach = (FRONTIER_RANGE_M / cell_m).ceil() as i32;
-    for gy in cy - reach..=cy + reach {
-        for gx in cx - reach..=cx + reach {
-            if !seen.cells.contains(&(gx, gy)) {
-                continue;
-            }
-            // The cell's centre.
-            let x = (gx as f32 + 0.5) * cell_m;
-            let y = (gy as f32 + 0.5) * cell_m;
-            let (dx, dy) = (x - pose.x, y - pose.y);
-            let distance = (dx * dx + dy * dy).sqrt();
-            if distance > FRONTIER_RANGE_M || !memory.is_novel_at(x, y, step, reward) {
-                continue;
-            }
-            let column = column_of(dy.atan2(dx) - pose.yaw);
-            nearest[column] = nearest[column].min(distance);
-        }
-    }
+    for_novel_seen_cells(pose, seen, memory, step, reward, |dx, dy, distance| {
+        let column = column_of(dy.atan2(dx) - pose.yaw);
+        nearest[column] = nearest[column].min(distance);
+    });
     let values = nearest.map(|d| {
         if d.is_finite() {
             1 + ((1.0 - d / FRONTIER_RANGE_M).max(0.0) * 254.0).round() as u8
@@ -270,6 +303,46 @@ mod tests {
         let mut later = fuse(&open(4.0), &config);
         draw(&mut later, pose, &seen, &memory, 200, &config, &reward);
         assert!(row(&later, 2)[39] > ahead, "{:?}", row(&later, 2));
+    }
+
+    #[test]
+    fn the_nearest_novel_seen_floor_is_measured_from_the_body_and_capped() {
+        let reward = reward();
+        let mut seen = SeenFloor::default();
+        let mut memory = NoveltyMemory::default();
+        let pose = Pose::new(0.1, 0.1, 0.0);
+        assert_eq!(
+            nearest_novel_m(pose, &seen, &memory, 1, &reward),
+            FRONTIER_RANGE_M,
+            "nothing seen"
+        );
+        // Seen: a strip along +x out to 3 m, its first 2 m entered (cells 0 to 7).
+        for i in 0..12 {
+            seen.cells.insert((i, 0));
+        }
+        for (step, i) in (0..8).rev().enumerate() {
+            memory.enter(
+                Pose::new(i as f32 * 0.25 + 0.1, 0.1, 0.0),
+                step as u64,
+                &reward,
+            );
+        }
+        // Cell 8's centre, (2.125, 0.125), is 2.025 m along and 0.025 m aside of the body; the
+        // heading does not matter.
+        for yaw in [0.0, 2.0] {
+            let pose = Pose::new(0.1, 0.1, yaw);
+            let d = nearest_novel_m(pose, &seen, &memory, 8, &reward);
+            assert!((d - 2.025f32.hypot(0.025)).abs() < 1e-5, "{d}");
+        }
+        // Driving 1 m along the strip brings it 1 m nearer.
+        let d = nearest_novel_m(Pose::new(1.1, 0.1, 0.0), &seen, &memory, 8, &reward);
+        assert!((d - 1.025f32.hypot(0.025)).abs() < 1e-5, "{d}");
+        // Farther than the band's range counts as the range.
+        let far = nearest_novel_m(Pose::new(-3.0, 0.1, 0.0), &seen, &memory, 8, &reward);
+        assert_eq!(far, FRONTIER_RANGE_M);
+        // Once the window has passed, the body's own cell is novel again.
+        let later = nearest_novel_m(pose, &seen, &memory, 200, &reward);
+        assert!(later < 0.1, "{later}");
     }
 
     #[test]

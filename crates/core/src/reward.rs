@@ -39,6 +39,19 @@ pub fn reversal_penalty(previous: Option<Action>, action: Action, config: &Rewar
     }
 }
 
+/// The frontier progress reward of a step that took the body from `before_m` to `after_m`
+/// metres of the nearest novel seen floor, both measured on the memory before the step
+/// (`crate::frontier_band::nearest_novel_m`): `frontier_progress` × (`before_m` − `after_m`),
+/// negative for a step away (our extension, 0 in the paper's reward). Under one memory the
+/// payments of any closed path sum to 0, and the memory's own changes are never paid, so
+/// driving back and forth earns nothing.
+pub fn frontier_progress(before_m: f32, after_m: f32, config: &RewardConfig) -> f32 {
+    if config.frontier_progress == 0.0 {
+        return 0.0;
+    }
+    config.frontier_progress * (before_m - after_m)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -70,6 +83,18 @@ mod tests {
         assert_eq!(reversal_penalty(None, d(Right), &config), 0.0);
         let paper = RewardConfig::default();
         assert_eq!(reversal_penalty(Some(d(Left)), d(Right), &paper), 0.0);
+    }
+
+    #[test]
+    fn frontier_progress_pays_for_the_distance_gained_and_charges_for_the_distance_lost() {
+        let config = RewardConfig {
+            frontier_progress: 10.0,
+            ..RewardConfig::default()
+        };
+        assert!((frontier_progress(2.0, 1.95, &config) - 0.5).abs() < 1e-5);
+        assert!((frontier_progress(1.95, 2.0, &config) + 0.5).abs() < 1e-5);
+        assert_eq!(frontier_progress(2.0, 2.0, &config), 0.0);
+        assert_eq!(frontier_progress(2.0, 1.0, &RewardConfig::default()), 0.0);
     }
 
     #[test]

@@ -6,8 +6,8 @@
 use burn::prelude::Device;
 use mdrl_core::{
     Action, Body, BodyError, BodyErrorKind, ConfigError, ContinuousAction, DiscreteAction,
-    FRAME_LEN, Frame, FrameStack, NoveltyMemory, Pose, Rng, SeenFloor, frontier_band, fusion,
-    reversal_penalty, reward, visit_band,
+    FRAME_LEN, Frame, FrameStack, NoveltyMemory, Pose, Rng, SeenFloor, frontier_band,
+    frontier_progress, fusion, reversal_penalty, reward, visit_band,
 };
 
 use crate::ddpg::{self, DdpgAgent};
@@ -363,11 +363,22 @@ impl<B: Body> Trainer<B> {
 
         // s_t+1 and r_t (Algorithm 1, lines 35 to 37).
         let sensors = self.body.sense()?;
-        self.step += 1;
         let pose = self.body.pose();
-        // The visits are kept when the bonus pays for them or a band shows them.
         let (rewards, fusion) = (&self.config.reward, &self.config.fusion);
-        let novel = (rewards.novelty_bonus != 0.0 || fusion.overlay_rows() > 0)
+        // Measured on the memory s_t was drawn with, before this step's visit and view.
+        let progress = if rewards.frontier_progress > 0.0 {
+            let nearest = |at: Pose| {
+                frontier_band::nearest_novel_m(at, &self.seen, &self.novelty, self.step, rewards)
+            };
+            frontier_progress(nearest(before), nearest(pose), rewards)
+        } else {
+            0.0
+        };
+        self.step += 1;
+        // The visits are kept when the bonus or the progress pays for them or a band shows them.
+        let novel = (rewards.novelty_bonus != 0.0
+            || rewards.frontier_progress != 0.0
+            || fusion.overlay_rows() > 0)
             && self.novelty.enter(pose, self.step, rewards);
         let novelty_bonus = if novel { rewards.novelty_bonus } else { 0.0 };
         fuse_with_visits(
@@ -379,9 +390,11 @@ impl<B: Body> Trainer<B> {
             &self.config,
             &mut self.frame,
         );
-        // Eq. 6, plus the novelty bonus and the reversal penalty when the run turns them on
-        // (both 0 in the paper's reward).
-        let reward = reward(sensors.ranges, action, collided, &self.config.reward) + novelty_bonus
+        // Eq. 6, plus the novelty bonus, the frontier progress and the reversal penalty when
+        // the run turns them on (all 0 in the paper's reward).
+        let reward = reward(sensors.ranges, action, collided, &self.config.reward)
+            + novelty_bonus
+            + progress
             - reversal_penalty(self.previous_action, action, &self.config.reward);
         self.previous_action = Some(action);
         self.stack.push(&self.frame);
@@ -542,7 +555,8 @@ fn fuse_with_visits(
     let (fusion, reward) = (&config.fusion, &config.reward);
     fusion::fuse_into(sensors, fusion, frame);
     visit_band::draw(frame, sensors, pose, novelty, step, fusion, reward);
-    if fusion.frontier_rows > 0 {
+    // The seen floor is kept when the frontier band shows it or the progress pays for it.
+    if fusion.frontier_rows > 0 || reward.frontier_progress > 0.0 {
         seen.see(sensors, pose, fusion, reward);
         frontier_band::draw(frame, pose, seen, novelty, step, fusion, reward);
     }

@@ -227,6 +227,67 @@ fn the_frontier_band_takes_the_rows_below_the_visit_band_and_shows_floor_out_of_
     );
 }
 
+#[test]
+fn a_resumed_run_with_frontier_progress_continues_exactly() {
+    // The progress is measured on the floor seen and the cells visited, with no band drawn:
+    // the checkpoint must carry both for the resumed run's rewards to be the straight run's.
+    let mut config = small("explore-dqn-visits-n1", "simple");
+    config.reward.frontier_progress = 10.0;
+    resumes_exactly(config);
+}
+
+#[test]
+fn frontier_progress_changes_only_the_reward_and_by_at_most_its_rate_times_the_distance_driven() {
+    // Two drives of the same random actions, with and without the progress term (k = 10 per
+    // metre): the states are the same pixel for pixel, and the rewards differ by at most
+    // k times the distance each step drove: both ends of a step are measured on one memory, on
+    // which the distance to the nearest novel seen cell moves no faster than the body.
+    let k = 10.0;
+    let drive = |progress: f32| {
+        let mut config = small("explore-dqn-visits-n1", "simple");
+        config.steps = 300;
+        config.reward.frontier_progress = progress;
+        // One choice a step, so that a third of the random steps drive.
+        config.actions.turn_hold_steps = 1;
+        config.actions.turn_commit_steps = 1;
+        let mut trainer = Trainer::new(config, body("simple", 6), &cpu_device()).unwrap();
+        trainer.set_learning(false);
+        trainer.set_exploration(Some(1.0));
+        let mut steps = vec![];
+        let mut pose = [0.0f32, 0.0];
+        while !trainer.is_finished() {
+            let report = trainer.step(0.0).unwrap();
+            let moved =
+                ((report.pose.x - pose[0]).powi(2) + (report.pose.y - pose[1]).powi(2)).sqrt();
+            pose = [report.pose.x, report.pose.y];
+            steps.push((trainer.observe().to_vec(), report.reward, moved));
+        }
+        steps
+    };
+    let (with, without) = (drive(k), drive(0.0));
+    let (mut paid, mut moves) = (0, 0);
+    for (step, ((state, reward, moved), (plain_state, plain_reward, _))) in
+        with.iter().zip(&without).enumerate().skip(1)
+    {
+        assert_eq!(
+            state, plain_state,
+            "step {step}: the frames are not touched"
+        );
+        let difference = reward - plain_reward;
+        assert!(
+            difference.abs() <= k * moved + 1e-4,
+            "step {step}: {difference} for a move of {moved} m"
+        );
+        moves += usize::from(*moved > 0.01);
+        paid += usize::from(difference.abs() > 1e-3);
+    }
+    assert!(moves > 50, "the drive moves: {moves} steps");
+    assert!(
+        paid > moves / 2,
+        "most moves are paid or charged: {paid} of {moves}"
+    );
+}
+
 /// How often a 400-step random drive in `simple` chose Forward right after a step that ended
 /// with a bumper pressed, and how many such steps there were.
 fn forward_after_contact(config: RunConfig) -> (usize, usize) {
