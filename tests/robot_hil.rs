@@ -376,7 +376,15 @@ fn a_low_battery_pauses_with_a_checkpoint_and_the_charger_resumes_the_same_learn
     rig.emulator.wait("the recharge tune", |v| {
         v["event"] == "host_command" && v["command"].as_str().unwrap().contains("Recharge")
     });
-    rig.wire_command(t(&paused) - 0.2, "stop at the pause", |speed, _| speed == 0);
+    // The robot stops, then writes its checkpoint, then logs the pause: on a loaded machine the
+    // checkpoint takes seconds, so the stop is looked for from the last step before the pause.
+    let last_step = rig.robot.events()[..paused_at]
+        .iter()
+        .rev()
+        .find(|v| v["event"] == "step")
+        .map(t)
+        .expect("a step before the pause");
+    rig.wire_command(last_step, "stop at the pause", |speed, _| speed == 0);
     rig.emulator.send("charge");
     let (resumed_at, resumed) = rig
         .robot
