@@ -4,7 +4,8 @@
 #   - the wasm32 target, rustfmt and clippy;
 #   - wasm-bindgen-cli at exactly the version of the wasm-bindgen crate in Cargo.lock;
 #   - with --browser: node and npm, Debian's chromium and chromedriver, the fonts `mdrl plot`
-#     uses, and the end-to-end test's npm packages (tests/e2e).
+#     uses, the end-to-end test's npm packages (tests/e2e), and the pinned wasm-opt that
+#     shrinks the page's bundle (scripts/web-tools).
 #
 #   bash scripts/setup.sh [--browser]
 set -euo pipefail
@@ -36,4 +37,5 @@ if [ "${1:-}" = "--browser" ]; then
     apt_install fonts-dejavu-core
   fi
   (cd tests/e2e && npm ci --no-audit --no-fund)
+  (cd scripts/web-tools && npm ci --no-audit --no-fund)
 fi
