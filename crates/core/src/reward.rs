@@ -46,9 +46,6 @@ pub fn reversal_penalty(previous: Option<Action>, action: Action, config: &Rewar
 /// payments of any closed path sum to 0, and the memory's own changes are never paid, so
 /// driving back and forth earns nothing.
 pub fn frontier_progress(before_m: f32, after_m: f32, config: &RewardConfig) -> f32 {
-    if config.frontier_progress == 0.0 {
-        return 0.0;
-    }
     config.frontier_progress * (before_m - after_m)
 }
 

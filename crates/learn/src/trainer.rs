@@ -377,7 +377,7 @@ impl<B: Body> Trainer<B> {
         self.step += 1;
         // The visits are kept when the bonus or the progress pays for them or a band shows them.
         let novel = (rewards.novelty_bonus != 0.0
-            || rewards.frontier_progress != 0.0
+            || rewards.frontier_progress > 0.0
             || fusion.overlay_rows() > 0)
             && self.novelty.enter(pose, self.step, rewards);
         let novelty_bonus = if novel { rewards.novelty_bonus } else { 0.0 };
