@@ -71,6 +71,11 @@ pub struct DqnConfig {
     /// every preset's, leaves the update as it was.
     #[cfg_attr(feature = "openapi", schema(minimum = 1, maximum = 10))]
     pub n_step: usize,
+    /// Mirror augmentation ([`crate::mirror`]): every second transition of each batch is learnt
+    /// as its left–right mirror image (frames flipped, Left and Right swapped), so the one
+    /// training room is learnt in its mirror image too. Off in every preset; off leaves the
+    /// update as it was.
+    pub mirror: bool,
 }
 
 /// The most steps a multi-step return may take (`dqn.n_step`): Rainbow uses 3, and by 10
@@ -91,6 +96,7 @@ impl Default for DqnConfig {
             double: false,
             max_grad_norm: 0.0,
             n_step: 1,
+            mirror: false,
         }
     }
 }

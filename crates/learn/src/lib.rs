@@ -24,6 +24,7 @@ pub mod job;
 #[cfg(not(target_arch = "wasm32"))]
 pub mod machine;
 pub mod metrics;
+pub mod mirror;
 pub mod networks;
 pub mod replay;
 pub mod run_config;

@@ -420,6 +420,12 @@ impl<B: Body> Trainer<B> {
                 steps,
                 gamma,
             );
+            if matches!(self.agent, Agent::Dqn(_)) && self.config.dqn.mirror {
+                crate::mirror::mirror_odd_transitions(
+                    &mut self.batch,
+                    self.config.memory.stack_frames,
+                );
+            }
             if self.config.actions.bumper_shield {
                 self.batch
                     .mark_forward_closed(self.config.memory.stack_frames, &self.config.fusion);

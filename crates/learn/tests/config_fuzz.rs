@@ -95,11 +95,12 @@ fn set(config: &mut RunConfig, field: usize, v: f64) {
         45 => config.fusion.frontier_rows = small(v, 100.0) as usize,
         46 => config.dqn.n_step = small(v, 20.0) as usize,
         47 => config.reward.frontier_progress = f,
+        48 => config.dqn.mirror = v > 0.5,
         _ => config.seed = small(v, u64::MAX as f64),
     }
 }
 
-const FIELDS: usize = 49;
+const FIELDS: usize = 50;
 
 fn run_config() -> impl Strategy<Value = RunConfig> {
     (

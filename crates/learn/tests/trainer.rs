@@ -237,6 +237,47 @@ fn a_resumed_run_with_frontier_progress_continues_exactly() {
 }
 
 #[test]
+fn a_resumed_run_with_mirror_augmentation_continues_exactly() {
+    let mut config = small("explore-dqn-novelty-led-n1", "simple");
+    config.dqn.mirror = true;
+    resumes_exactly(config);
+}
+
+#[test]
+fn mirror_augmentation_changes_what_is_learnt_and_nothing_before_learning_starts() {
+    let device = cpu_device();
+    let run = |mirror: bool| {
+        let mut config = small("explore-dqn-novelty-led-n1", "simple");
+        config.dqn.mirror = mirror;
+        (config.steps, config.learning_starts, config.train_every) = (60, 50, 1);
+        let mut trainer = Trainer::new(config, body("simple", 5), &device).unwrap();
+        let mut poses = Vec::new();
+        while !trainer.is_finished() {
+            trainer.step(0.0).unwrap();
+            poses.push(trainer.body().pose());
+        }
+        let header = mdrl_learn::WeightsHeader {
+            stack_frames: 1,
+            ..header()
+        };
+        let policy = mdrl_learn::Policy::from_agent(trainer.agent(), header, &device);
+        let state: Vec<f32> = (0..4800).map(|i| (i % 80) as f32 / 80.0).collect();
+        (poses, policy.act(&state).unwrap().1)
+    };
+    let (plain_poses, plain_q) = run(false);
+    let (mirror_poses, mirror_q) = run(true);
+    assert_eq!(
+        plain_poses[..50],
+        mirror_poses[..50],
+        "the same drive until it learns"
+    );
+    assert_ne!(
+        plain_q, mirror_q,
+        "ten updates on mirrored halves learn something else"
+    );
+}
+
+#[test]
 fn frontier_progress_changes_only_the_reward_and_by_at_most_its_rate_times_the_distance_driven() {
     // Two drives of the same random actions, with and without the progress term (k = 10 per
     // metre): the states are the same pixel for pixel, and the rewards differ by at most
