@@ -206,6 +206,13 @@ pub struct FusionConfig {
     /// band, at most [`MAX_VISIT_ROWS`] in all.
     #[cfg_attr(feature = "openapi", schema(minimum = 0, maximum = 15))]
     pub frontier_rows: usize,
+    /// Show each column's clearance, not the camera's depth, where it is nearer: how far a
+    /// disc of this radius (metres) could drive from the body's centre along the column
+    /// before touching what the camera's level row and the IR sensors see, so that a gap
+    /// narrower than the body looks closed (`crate::clearance`; our extension, 0 = off in every
+    /// preset; docs/DECISIONS.md, "The clearance view"). At most 1 m.
+    #[cfg_attr(feature = "openapi", schema(minimum = 0.0, maximum = 1.0))]
+    pub clearance_radius_m: f32,
 }
 
 /// The most rows the visit band may take (a quarter of the image): the rest must stay depth.
@@ -220,6 +227,7 @@ impl Default for FusionConfig {
             no_reading_as_far: false,
             visit_rows: 0,
             frontier_rows: 0,
+            clearance_radius_m: 0.0,
         }
     }
 }
@@ -248,6 +256,16 @@ impl FusionConfig {
                 format!(
                     "must be from 0 to {MAX_VISIT_ROWS} (a quarter of the image), got {}",
                     self.visit_rows
+                ),
+            ));
+        }
+        if !(self.clearance_radius_m.is_finite() && (0.0..=1.0).contains(&self.clearance_radius_m))
+        {
+            return Err(ConfigError::new(
+                "clearance_radius_m",
+                format!(
+                    "must be from 0 (off) to 1 metre, got {}",
+                    self.clearance_radius_m
                 ),
             ));
         }

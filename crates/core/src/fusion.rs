@@ -8,8 +8,11 @@
 //! Our extensions, off in the paper's presets: with [`FusionConfig::bumpers`], a pressed bumper
 //! is a range of 0 on its side, so it replaces its band the same way; with
 //! [`FusionConfig::no_reading_as_far`], a camera pixel with no reading is written as the
-//! farthest depth instead of 0, so that open space and contact do not look alike.
+//! farthest depth instead of 0, so that open space and contact do not look alike; with
+//! [`FusionConfig::clearance_radius_m`], each column shows how far the body could drive along
+//! it where that is nearer than the depth (`crate::clearance`).
 
+use crate::clearance::column_clearance;
 use crate::config::FusionConfig;
 use crate::frame::{FRAME_HEIGHT, FRAME_WIDTH, Frame, encode_depth};
 use crate::sensors::RawSensors;
@@ -32,11 +35,26 @@ pub fn fuse_into(sensors: &RawSensors, config: &FusionConfig, frame: &mut Frame)
     );
     let pixels = frame.as_bytes_mut();
     let no_reading = if config.no_reading_as_far { u8::MAX } else { 0 };
-    for (out, &depth) in pixels.iter_mut().zip(&sensors.depth) {
-        *out = match encode_depth(depth) {
-            0 => no_reading,
-            byte => byte,
-        };
+    let encode = |depth: f32| match encode_depth(depth) {
+        0 => no_reading,
+        byte => byte,
+    };
+    if config.clearance_radius_m > 0.0 {
+        // Each column shows the nearer of its depth and its clearance; a pixel with no
+        // reading shows the clearance where there is one.
+        let clearance = column_clearance(sensors, config.clearance_radius_m);
+        for (row_out, row_depth) in pixels
+            .chunks_exact_mut(FRAME_WIDTH)
+            .zip(sensors.depth.chunks_exact(FRAME_WIDTH))
+        {
+            for ((out, &depth), &clear) in row_out.iter_mut().zip(row_depth).zip(&clearance) {
+                *out = encode(if depth > 0.0 { depth.min(clear) } else { clear });
+            }
+        }
+    } else {
+        for (out, &depth) in pixels.iter_mut().zip(&sensors.depth) {
+            *out = encode(depth);
+        }
     }
     let mut band_start = 0;
     for (band, &width) in config.band_columns.iter().enumerate() {

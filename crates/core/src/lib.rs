@@ -12,6 +12,7 @@
 pub mod action;
 pub mod baseline;
 pub mod body;
+pub mod clearance;
 pub mod config;
 pub mod config_error;
 pub mod digest;

@@ -816,6 +816,14 @@ mod tests {
                 .n_step,
             3
         );
+        // The clearance view's disc is from 0 (off) to 1 m.
+        for bad in ["-0.1", "1.5"] {
+            assert_eq!(
+                field(&format!(r#"{{"fusion": {{"clearance_radius_m": {bad}}}}}"#)),
+                "fusion.clearance_radius_m"
+            );
+        }
+        assert!(RunConfig::from_json(r#"{"fusion": {"clearance_radius_m": 0.2}}"#).is_ok());
         // The shield reads contacts from bumper bands, which the paper's fusion lacks.
         assert_eq!(
             field(r#"{"actions": {"bumper_shield": true}}"#),

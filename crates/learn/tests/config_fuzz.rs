@@ -96,11 +96,12 @@ fn set(config: &mut RunConfig, field: usize, v: f64) {
         46 => config.dqn.n_step = small(v, 20.0) as usize,
         47 => config.reward.frontier_progress = f,
         48 => config.dqn.mirror = v > 0.5,
+        49 => config.fusion.clearance_radius_m = f,
         _ => config.seed = small(v, u64::MAX as f64),
     }
 }
 
-const FIELDS: usize = 50;
+const FIELDS: usize = 51;
 
 fn run_config() -> impl Strategy<Value = RunConfig> {
     (
