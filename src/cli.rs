@@ -451,6 +451,16 @@ pub struct SenseArgs {
     /// Exact readings, without noise or dropout.
     #[arg(long)]
     pub no_noise: bool,
+    /// Fuse with the clearance view for a disc of this radius in metres (`fusion.clearance_radius_m`;
+    /// 0, the paper's fusion, leaves it off): each column shows how far the body could drive along it
+    /// where that is nearer than the depth.
+    #[arg(
+        long,
+        value_name = "METRES",
+        default_value_t = 0.0,
+        allow_negative_numbers = true
+    )]
+    pub clearance_radius_m: f32,
     /// Output format.
     #[arg(long, value_enum, default_value_t = SenseFormat::Json)]
     pub format: SenseFormat,

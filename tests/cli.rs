@@ -92,6 +92,50 @@ fn sense_reports_depth_ranges_and_fused_frame() {
 }
 
 #[test]
+fn sense_shows_the_clearance_view_closing_a_gap_the_body_cannot_pass() {
+    // Against the east wall of the development world flat, facing north: the camera sees on
+    // past the pillar through a 0.35 m gap (the body is 0.354 m across).
+    let middle = |radius: &str| -> Vec<u64> {
+        let output = mdrl(&[
+            "sense",
+            "--world",
+            "worlds/dev/flat.json",
+            "--pose=4.22,-0.7,1.5708",
+            "--no-noise",
+            "--clearance-radius-m",
+            radius,
+        ]);
+        assert!(
+            output.status.success(),
+            "{}",
+            String::from_utf8_lossy(&output.stderr)
+        );
+        let doc: serde_json::Value = serde_json::from_slice(&output.stdout).unwrap();
+        (36..44)
+            .map(|c| doc["fused"][29][c].as_u64().unwrap())
+            .collect()
+    };
+    // Byte 51 is 1 m: the paper's fusion shows more, the clearance view less than half of it.
+    assert!(middle("0").iter().all(|&b| b > 51), "{:?}", middle("0"));
+    assert!(middle("0.2").iter().all(|&b| b < 25), "{:?}", middle("0.2"));
+    for bad in ["-1", "nan", "2"] {
+        assert!(
+            refused(&[
+                "sense",
+                "--world",
+                "simple",
+                "--pose",
+                "0,0,0",
+                "--clearance-radius-m",
+                bad
+            ])
+            .contains("--clearance-radius-m"),
+            "{bad}"
+        );
+    }
+}
+
+#[test]
 fn sim_drives_a_policy_and_reports_exploration() {
     let output = mdrl(&[
         "sim", "--world", "simple", "--steps", "300", "--policy", "forward", "--seed", "3",

@@ -10,6 +10,13 @@ use crate::cli::{SenseArgs, SenseFormat};
 use crate::world_arg;
 
 pub fn run(args: SenseArgs) -> Result<(), String> {
+    let fusion = FusionConfig {
+        clearance_radius_m: args.clearance_radius_m,
+        ..FusionConfig::default()
+    };
+    fusion
+        .validate()
+        .map_err(|e| format!("--clearance-radius-m: {}", e.message))?;
     let world = world_arg::resolve(&args.world)?;
     let name = world.name.clone();
     // A body made at the pose asked for: a fresh robot placed there, not a running one moved.
@@ -31,7 +38,7 @@ pub fn run(args: SenseArgs) -> Result<(), String> {
         other => other.to_string(),
     })?;
     let sensors = body.sense().map_err(|e| e.to_string())?;
-    let frame = fuse(&sensors, &FusionConfig::default());
+    let frame = fuse(&sensors, &fusion);
     let mut out = std::io::stdout().lock();
     match args.format {
         SenseFormat::Json => {
