@@ -213,6 +213,10 @@ pub struct FusionConfig {
     /// preset; docs/DECISIONS.md, "The clearance view"). At most 1 m.
     #[cfg_attr(feature = "openapi", schema(minimum = 0.0, maximum = 1.0))]
     pub clearance_radius_m: f32,
+    /// With the clearance view on, the visit and frontier bands too look along each column
+    /// no farther than its clearance, so that they do not show new floor beyond a gap the body
+    /// cannot pass (off in every preset; docs/DECISIONS.md, "The clearance view").
+    pub clearance_in_bands: bool,
 }
 
 /// The most rows the visit band may take (a quarter of the image): the rest must stay depth.
@@ -228,6 +232,7 @@ impl Default for FusionConfig {
             visit_rows: 0,
             frontier_rows: 0,
             clearance_radius_m: 0.0,
+            clearance_in_bands: false,
         }
     }
 }

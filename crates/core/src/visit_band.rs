@@ -12,6 +12,7 @@
 //! draws the same band. Like the paper's fusion of the IR ranges (Algorithm 1), it is written
 //! into the image, so the networks keep their input shape and the frame stack its meaning.
 
+use crate::clearance::column_clearance;
 use crate::config::{CameraConfig, FusionConfig, RewardConfig};
 use crate::frame::{FRAME_HEIGHT, FRAME_WIDTH, Frame};
 use crate::kinematics::Pose;
@@ -76,7 +77,9 @@ pub struct ColumnRay {
 }
 
 /// Each image column's ray, from the level row of the raw depth (`sensors`, which the frame was
-/// fused from) and the IR readings and bumpers of the column's band.
+/// fused from) and the IR readings and bumpers of the column's band. With
+/// `fusion.clearance_in_bands` a ray is open no farther than the body could drive along it
+/// ([`crate::clearance`]), so the bands do not show floor beyond a gap it cannot pass.
 pub fn column_rays(sensors: &RawSensors, fusion: &FusionConfig) -> [ColumnRay; FRAME_WIDTH] {
     let camera = CameraConfig::default();
     // The camera's pinhole model (as mdrl-sim's depth camera has it): column u looks along a
@@ -105,6 +108,13 @@ pub fn column_rays(sensors: &RawSensors, fusion: &FusionConfig) -> [ColumnRay; F
         } else {
             f32::INFINITY
         };
+    }
+    if fusion.clearance_in_bands && fusion.clearance_radius_m > 0.0 {
+        let clearance = column_clearance(sensors, fusion.clearance_radius_m);
+        for (u, (ray, clear_z)) in rays.iter_mut().zip(clearance).enumerate() {
+            let slope = (cx - (u as f32 + 0.5)) / fx;
+            ray.open_m = ray.open_m.min(clear_z * (1.0 + slope * slope).sqrt());
+        }
     }
     rays
 }
@@ -205,6 +215,58 @@ pub(crate) mod tests {
         let pose = Pose::new(0.0, 0.1, 0.0);
         draw(&mut frame, &sensors, pose, &memory, 111, &config, &reward);
         assert_eq!(band(&frame)[40], 255, "all of it older than 100 steps");
+    }
+
+    #[test]
+    fn with_the_clearance_in_the_bands_new_floor_beyond_a_narrow_gap_is_not_shown() {
+        let reward = reward();
+        let memory = NoveltyMemory::default();
+        // Two posts 0.6 m ahead with a 0.3 m gap between them, open floor 4 m beyond it.
+        let camera = CameraConfig::default();
+        let cx = FRAME_WIDTH as f32 * 0.5;
+        let fx = cx / (camera.horizontal_fov_deg.to_radians() * 0.5).tan();
+        let mut sensors = open();
+        for row in sensors.depth.chunks_exact_mut(FRAME_WIDTH) {
+            for (u, depth) in row.iter_mut().enumerate() {
+                let lateral = (cx - (u as f32 + 0.5)) / fx * 0.6;
+                if lateral.abs() >= 0.15 {
+                    *depth = 0.6;
+                }
+            }
+        }
+        let pose = Pose::new(0.0, 0.0, 0.0);
+        let middle = |sensors: &RawSensors, config: &FusionConfig| {
+            let mut frame = fuse(sensors, config);
+            draw(&mut frame, sensors, pose, &memory, 1, config, &reward);
+            band(&frame)[40]
+        };
+        let seen_through = FusionConfig {
+            clearance_radius_m: 0.18,
+            ..fusion(2)
+        };
+        assert_eq!(
+            middle(&sensors, &seen_through),
+            255,
+            "the band looks through the gap"
+        );
+        let blocked = FusionConfig {
+            clearance_in_bands: true,
+            ..seen_through
+        };
+        // Only the sample short of the posts (0.5 m) is open: the body could reach it.
+        assert_eq!(
+            middle(&sensors, &blocked),
+            63,
+            "the body cannot drive through the gap"
+        );
+        // A wide gap stays open: the same view with the posts 1 m apart.
+        for row in sensors.depth.chunks_exact_mut(FRAME_WIDTH) {
+            for (u, depth) in row.iter_mut().enumerate() {
+                let lateral = (cx - (u as f32 + 0.5)) / fx * 0.6;
+                *depth = if lateral.abs() >= 0.5 { 0.6 } else { 4.0 };
+            }
+        }
+        assert_eq!(middle(&sensors, &blocked), 255);
     }
 
     #[test]
