@@ -58,18 +58,22 @@ fn sense_at(world: &World, pose: Pose) -> Option<mdrl_core::RawSensors> {
     Some(body.sense().expect("a simulated body always senses"))
 }
 
+/// The exploring DQN's fusion without the bands drawn from the memory of visits, which are not
+/// the camera's: this is the sensing.
+fn sensing_fusion() -> mdrl_core::FusionConfig {
+    mdrl_core::FusionConfig {
+        visit_rows: 0,
+        frontier_rows: 0,
+        ..RunConfig::preset("explore-dqn-novelty-led-n1")
+            .unwrap()
+            .fusion
+    }
+}
+
 #[test]
 fn a_mirrored_frame_is_what_the_robot_sees_in_the_mirrored_room() {
     let simple = shipped::world("simple").unwrap().unwrap();
-    let fusion = RunConfig::preset("explore-dqn-novelty-led-n1")
-        .unwrap()
-        .fusion;
-    // The bands drawn from the memory of visits are not the camera's; this is the sensing.
-    let fusion = mdrl_core::FusionConfig {
-        visit_rows: 0,
-        frontier_rows: 0,
-        ..fusion
-    };
+    let fusion = sensing_fusion();
     let (mut poses, mut near_ir, mut pressed, mut pixels, mut off_by_one) = (0, 0, 0, 0, 0);
     for xi in -4..=4 {
         for yi in -4..=4 {
@@ -134,14 +138,7 @@ fn a_mirrored_frame_is_what_the_robot_sees_in_the_mirrored_room() {
 fn the_augmentation_flips_a_real_frame_into_the_mirrored_rooms_frame() {
     // The same check through the batch the DQN learns from: a state and its mirror image.
     let simple = shipped::world("simple").unwrap().unwrap();
-    let fusion = RunConfig::preset("explore-dqn-novelty-led-n1")
-        .unwrap()
-        .fusion;
-    let fusion = mdrl_core::FusionConfig {
-        visit_rows: 0,
-        frontier_rows: 0,
-        ..fusion
-    };
+    let fusion = sensing_fusion();
     let pose = Pose::new(1.0, 0.4, 0.7);
     let mirror = reflected(&simple, pose);
     let as_state = |sensors| -> Vec<f32> {
