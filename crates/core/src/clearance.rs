@@ -18,12 +18,9 @@
 //! default camera and sensor mounts, as the robot's own sensing has them.
 
 use crate::config::{CameraConfig, RangeSensorConfig, RobotConfig};
-use crate::frame::{FRAME_HEIGHT, FRAME_WIDTH};
+use crate::frame::FRAME_WIDTH;
 use crate::sensors::RawSensors;
-
-/// The row whose depth gives the obstacle points: the one just above the image's centre,
-/// which looks level.
-const LEVEL_ROW: usize = FRAME_HEIGHT / 2 - 1;
+use crate::visit_band::{LEVEL_ROW, column_slope};
 
 /// The nearest clearance written, metres: one step of the byte encoding, so that a column
 /// blocked at the body never reads as 0, which is a pressed bumper's value.
@@ -36,30 +33,31 @@ pub fn column_clearance(sensors: &RawSensors, radius_m: f32) -> [f32; FRAME_WIDT
     let camera = CameraConfig::default();
     let ranges = RangeSensorConfig::default();
     let body_radius = RobotConfig::default().radius_m;
-    // The pinhole model of mdrl-sim's depth camera: column u looks along a leftward slope
-    // a = (cx − (u + ½)) / fx, and a pixel of z-depth z lies at (offset + z, a z).
-    let cx = FRAME_WIDTH as f32 * 0.5;
-    let fx = cx / (camera.horizontal_fov_deg.to_radians() * 0.5).tan();
-    let slope = |u: usize| (cx - (u as f32 + 0.5)) / fx;
-
-    let mut points = Vec::with_capacity(FRAME_WIDTH + 3);
+    // The obstacle points in the body's frame (x ahead, y to the left), on the stack: this
+    // runs in every fused frame of a run that has the view on. A level pixel of z-depth z lies
+    // z ahead of the lens, which sits `forward_offset_m` ahead of the centre.
+    let mut points = [(0.0_f32, 0.0_f32); FRAME_WIDTH + 3];
+    let mut count = 0;
     for u in 0..FRAME_WIDTH {
         let z = sensors.depth[LEVEL_ROW * FRAME_WIDTH + u];
         if z > 0.0 && z.is_finite() {
-            points.push((camera.forward_offset_m + z, slope(u) * z));
+            points[count] = (camera.forward_offset_m + z, column_slope(u) * z);
+            count += 1;
         }
     }
     for (angle, &range) in ranges.angles_deg.iter().zip(&sensors.ranges) {
         if range < ranges.max_range_m {
             let (sin, cos) = angle.to_radians().sin_cos();
             let distance = body_radius + range.max(0.0);
-            points.push((cos * distance, sin * distance));
+            points[count] = (cos * distance, sin * distance);
+            count += 1;
         }
     }
+    let points = &points[..count];
 
     let mut clearance = [f32::INFINITY; FRAME_WIDTH];
     for (u, out) in clearance.iter_mut().enumerate() {
-        let a = slope(u);
+        let a = column_slope(u);
         let norm = (1.0 + a * a).sqrt();
         let (dx, dy) = (1.0 / norm, a / norm);
         // How far the disc's centre travels before it touches the first point in its way.
@@ -101,10 +99,7 @@ mod tests {
 
     /// The lateral offset, metres, of column `u`'s pixel at z-depth `z`.
     fn lateral(u: usize, z: f32) -> f32 {
-        let camera = CameraConfig::default();
-        let cx = FRAME_WIDTH as f32 * 0.5;
-        let fx = cx / (camera.horizontal_fov_deg.to_radians() * 0.5).tan();
-        (cx - (u as f32 + 0.5)) / fx * z
+        column_slope(u) * z
     }
 
     /// Two posts at z-depth 1 m, `gap` metres apart edge to edge about the axis, and a wall

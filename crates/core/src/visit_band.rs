@@ -25,7 +25,17 @@ pub const SAMPLE_DISTANCES_M: [f32; 4] = [0.5, 1.0, 1.5, 2.0];
 
 /// The row whose depth bounds how far a column can see: the one just above the image's centre,
 /// which looks level and so meets walls, not the floor.
-const LEVEL_ROW: usize = FRAME_HEIGHT / 2 - 1;
+pub(crate) const LEVEL_ROW: usize = FRAME_HEIGHT / 2 - 1;
+
+/// The leftward slope of image column `u`'s ray in the body's frame: the default camera's
+/// pinhole model, as mdrl-sim's depth camera has it, a = (cx − (u + ½)) / fx. A pixel of
+/// z-depth z in that column lies z ahead of the lens and a · z to its left.
+pub fn column_slope(u: usize) -> f32 {
+    let camera = CameraConfig::default();
+    let cx = FRAME_WIDTH as f32 * 0.5;
+    let fx = cx / (camera.horizontal_fov_deg.to_radians() * 0.5).tan();
+    (cx - (u as f32 + 0.5)) / fx
+}
 
 /// Writes the visit band into the top `fusion.visit_rows` rows of `frame` (nothing when 0), for
 /// a body at `pose` after step `step` whose visits `memory` holds (cells and window as the
@@ -81,11 +91,6 @@ pub struct ColumnRay {
 /// `fusion.clearance_in_bands` a ray is open no farther than the body could drive along it
 /// ([`crate::clearance`]), so the bands do not show floor beyond a gap it cannot pass.
 pub fn column_rays(sensors: &RawSensors, fusion: &FusionConfig) -> [ColumnRay; FRAME_WIDTH] {
-    let camera = CameraConfig::default();
-    // The camera's pinhole model (as mdrl-sim's depth camera has it): column u looks along a
-    // leftward slope a = (cx − (u + ½)) / fx in the body's frame.
-    let cx = FRAME_WIDTH as f32 * 0.5;
-    let fx = cx / (camera.horizontal_fov_deg.to_radians() * 0.5).tan();
     let mut rays = [ColumnRay {
         bearing: 0.0,
         open_m: 0.0,
@@ -97,7 +102,7 @@ pub fn column_rays(sensors: &RawSensors, fusion: &FusionConfig) -> [ColumnRay; F
             band += 1;
             band_end += fusion.band_columns[band];
         }
-        let slope = (cx - (u as f32 + 0.5)) / fx;
+        let slope = column_slope(u);
         let along = (1.0 + slope * slope).sqrt();
         let z = sensors.depth[LEVEL_ROW * FRAME_WIDTH + u];
         ray.bearing = slope.atan();
@@ -112,7 +117,7 @@ pub fn column_rays(sensors: &RawSensors, fusion: &FusionConfig) -> [ColumnRay; F
     if fusion.clearance_in_bands && fusion.clearance_radius_m > 0.0 {
         let clearance = column_clearance(sensors, fusion.clearance_radius_m);
         for (u, (ray, clear_z)) in rays.iter_mut().zip(clearance).enumerate() {
-            let slope = (cx - (u as f32 + 0.5)) / fx;
+            let slope = column_slope(u);
             ray.open_m = ray.open_m.min(clear_z * (1.0 + slope * slope).sqrt());
         }
     }
@@ -222,13 +227,10 @@ pub(crate) mod tests {
         let reward = reward();
         let memory = NoveltyMemory::default();
         // Two posts 0.6 m ahead with a 0.3 m gap between them, open floor 4 m beyond it.
-        let camera = CameraConfig::default();
-        let cx = FRAME_WIDTH as f32 * 0.5;
-        let fx = cx / (camera.horizontal_fov_deg.to_radians() * 0.5).tan();
         let mut sensors = open();
         for row in sensors.depth.chunks_exact_mut(FRAME_WIDTH) {
             for (u, depth) in row.iter_mut().enumerate() {
-                let lateral = (cx - (u as f32 + 0.5)) / fx * 0.6;
+                let lateral = column_slope(u) * 0.6;
                 if lateral.abs() >= 0.15 {
                     *depth = 0.6;
                 }
@@ -262,7 +264,7 @@ pub(crate) mod tests {
         // A wide gap stays open: the same view with the posts 1 m apart.
         for row in sensors.depth.chunks_exact_mut(FRAME_WIDTH) {
             for (u, depth) in row.iter_mut().enumerate() {
-                let lateral = (cx - (u as f32 + 0.5)) / fx * 0.6;
+                let lateral = column_slope(u) * 0.6;
                 *depth = if lateral.abs() >= 0.5 { 0.6 } else { 4.0 };
             }
         }
