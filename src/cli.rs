@@ -475,7 +475,8 @@ pub struct SimArgs {
     #[arg(long, default_value_t = 1000, allow_negative_numbers = true,
           value_parser = clap::value_parser!(u64).range(1..=100_000_000))]
     pub steps: u64,
-    /// The policy: random, forward or wander.
+    /// The policy: random, forward, wander, or frontier (a frontier explorer with a memory and
+    /// a search, `mdrl_core::frontier_explorer`).
     #[arg(long, default_value = "wander", value_parser = parse_policy)]
     pub policy: BaselinePolicy,
     /// Seed of the sensor noise and of the policy's random choices.

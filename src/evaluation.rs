@@ -14,7 +14,7 @@ use serde::{Deserialize, Serialize};
 /// What one evaluation measured: the record `mdrl eval --json` prints and a sweep stores.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Evaluation {
-    /// `learnt`, or the baseline's name (`random`, `forward`, `wander`).
+    /// `learnt`, or the baseline's name (`random`, `forward`, `wander`, `frontier`).
     pub policy: String,
     /// The world's name.
     pub world: String,
@@ -248,7 +248,7 @@ pub fn evaluate_baseline(
         if let Some(action) = previous {
             reward_sum += f64::from(reward(sensors.ranges, action, collided, &rewards));
         }
-        let action = Action::Discrete(agent.act(sensors.ranges, collided));
+        let action = Action::Discrete(agent.act_seeing(&sensors, body.pose(), collided));
         turning_steps += u64::from(action.is_turning());
         collided = body
             .drive(action.to_twist(&actions))

@@ -1,11 +1,14 @@
 //! Hand-written policies to compare learnt ones against, and to drive the simulator before
-//! anything is trained: uniform random actions, always forward, and a reactive wanderer.
+//! anything is trained: uniform random actions, always forward, a reactive wanderer, and a
+//! frontier explorer with a memory and a search (`crate::frontier_explorer`).
 
 use serde::{Deserialize, Serialize};
 
 use crate::action::DiscreteAction;
+use crate::frontier_explorer::FrontierExplorer;
+use crate::kinematics::Pose;
 use crate::rng::Rng;
-use crate::sensors::{RANGE_CENTRE, RANGE_LEFT, RANGE_RIGHT};
+use crate::sensors::{RANGE_CENTRE, RANGE_LEFT, RANGE_RIGHT, RawSensors};
 
 /// A policy that needs no learning.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -18,11 +21,16 @@ pub enum BaselinePolicy {
     /// Forward until an IR sensor reads near or a move collides, then turn towards the side
     /// with more room for a few steps: a reactive explorer with no memory.
     Wander,
+    /// Steers along the shortest path over the floor it has seen to the nearest seen floor it
+    /// has not been near, turning away from obstacles as `wander` does: classical
+    /// frontier-based exploration on odometry and the camera (`crate::frontier_explorer`).
+    Frontier,
 }
 
 impl BaselinePolicy {
     /// Every baseline, for listings and help.
-    pub const ALL: [BaselinePolicy; 3] = [Self::Random, Self::Forward, Self::Wander];
+    pub const ALL: [BaselinePolicy; 4] =
+        [Self::Random, Self::Forward, Self::Wander, Self::Frontier];
 
     /// The policy's name as used on the command line.
     pub fn name(self) -> &'static str {
@@ -30,6 +38,7 @@ impl BaselinePolicy {
             Self::Random => "random",
             Self::Forward => "forward",
             Self::Wander => "wander",
+            Self::Frontier => "frontier",
         }
     }
 
@@ -45,6 +54,8 @@ pub struct BaselineAgent {
     policy: BaselinePolicy,
     rng: Rng,
     turn: Option<(DiscreteAction, u32)>,
+    /// The frontier explorer's memory, for `Frontier` only.
+    explorer: Option<Box<FrontierExplorer>>,
 }
 
 /// Range below which the wanderer turns away, metres.
@@ -57,16 +68,34 @@ impl BaselineAgent {
             policy,
             rng: Rng::new(seed),
             turn: None,
+            explorer: (policy == BaselinePolicy::Frontier)
+                .then(|| Box::new(FrontierExplorer::new(seed))),
+        }
+    }
+
+    /// The next action given the latest raw readings, the odometry pose and whether the last
+    /// move collided: what every baseline can be driven with. Only `frontier` uses the pose and
+    /// the depth image; the others act on the ranges as [`Self::act`] does.
+    pub fn act_seeing(
+        &mut self,
+        sensors: &RawSensors,
+        pose: Pose,
+        collided: bool,
+    ) -> DiscreteAction {
+        match self.explorer.as_mut() {
+            Some(explorer) => explorer.act(sensors, pose, collided),
+            None => self.act(sensors.ranges, collided),
         }
     }
 
     /// The next action given the latest ranges (left, centre, right) and whether the last move
-    /// collided.
+    /// collided. `frontier`, which needs the pose and the camera ([`Self::act_seeing`]), drives
+    /// as `wander` on the ranges alone.
     pub fn act(&mut self, ranges: [f32; 3], collided: bool) -> DiscreteAction {
         match self.policy {
             BaselinePolicy::Random => DiscreteAction::ALL[self.rng.below(3) as usize],
             BaselinePolicy::Forward => DiscreteAction::Forward,
-            BaselinePolicy::Wander => self.wander(ranges, collided),
+            BaselinePolicy::Wander | BaselinePolicy::Frontier => self.wander(ranges, collided),
         }
     }
 
