@@ -31,6 +31,21 @@ fn refused_robot(args: &[&str]) -> String {
 }
 
 /// A small DQN config: learning after 40 steps, batches of 4, records every 40 steps.
+/// `mdrl eval --weights WEIGHTS --world WORLD --steps STEPS` and `extra`: what it prints.
+fn eval(weights: &Path, world: &str, steps: &str, extra: &[&str]) -> String {
+    let mut args = vec![
+        "eval",
+        "--weights",
+        weights.to_str().unwrap(),
+        "--world",
+        world,
+        "--steps",
+        steps,
+    ];
+    args.extend_from_slice(extra);
+    ok(&args)
+}
+
 fn write_config(dir: &Path, steps: u64) -> PathBuf {
     let path = dir.join(format!("run-{steps}.json"));
     let config = format!(
@@ -123,43 +138,21 @@ fn a_run_resumed_from_its_checkpoint_records_what_an_uninterrupted_run_records()
     }
 
     let weights = split.join("weights.mdrl");
-    let report = ok(&[
-        "eval",
-        "--weights",
-        weights.to_str().unwrap(),
-        "--world",
-        "complex",
-        "--steps",
-        "50",
-    ]);
+    let report = eval(&weights, "complex", "50", &[]);
     assert!(
         report.contains("coverage") && report.contains("frozen"),
         "{report}"
     );
-    let report = ok(&[
-        "eval",
-        "--weights",
-        weights.to_str().unwrap(),
-        "--world",
-        "lab",
-        "--steps",
-        "20",
-        "--learn",
-    ]);
+    let report = eval(&weights, "lab", "20", &["--learn"]);
     assert!(report.contains("still learning"), "{report}");
     // --trace: one line per step with what the policy saw and did.
     let trace = split.join("trace.jsonl");
-    ok(&[
-        "eval",
-        "--weights",
-        weights.to_str().unwrap(),
-        "--world",
+    eval(
+        &weights,
         "simple",
-        "--steps",
         "25",
-        "--trace",
-        trace.to_str().unwrap(),
-    ]);
+        &["--trace", trace.to_str().unwrap()],
+    );
     let lines: Vec<serde_json::Value> = std::fs::read_to_string(&trace)
         .unwrap()
         .lines()
@@ -228,18 +221,7 @@ fn a_run_that_keeps_its_weights_has_one_file_per_checkpoint_and_eval_reads_each_
     );
     for (file, steps) in [("step-0000060.mdrl", 60), ("step-0000130.mdrl", 130)] {
         let weights = run.join("weights").join(file);
-        let line = ok(&[
-            "eval",
-            "--weights",
-            weights.to_str().unwrap(),
-            "--world",
-            "simple",
-            "--steps",
-            "30",
-            "--seed",
-            "5",
-            "--json",
-        ]);
+        let line = eval(&weights, "simple", "30", &["--seed", "5", "--json"]);
         let result: serde_json::Value = serde_json::from_str(line.trim()).unwrap();
         assert_eq!(result["trained_steps"], steps, "{line}");
         assert_eq!(result["steps"], 30);
@@ -334,26 +316,23 @@ fn a_weights_file_with_any_byte_changed_is_refused_naming_it() {
 fn eval_can_drive_weights_with_another_action_choice_and_says_so() {
     // The shipped DQN with its turns held 5 steps: every run of one turn is whole holds.
     let tmp = TempDir::new("eval-choice");
-    let weights =
-        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("web/models/dqn-simple.mdrl");
-    let weights = weights.to_str().unwrap();
+    let shipped = Path::new(env!("CARGO_MANIFEST_DIR")).join("web/models/dqn-simple.mdrl");
+    let weights = shipped.to_str().unwrap();
     let trace = tmp.0.join("trace.jsonl");
-    let line = ok(&[
-        "eval",
-        "--weights",
-        weights,
-        "--world",
+    let line = eval(
+        &shipped,
         "simple",
-        "--steps",
         "400",
-        "--seed",
-        "3",
-        "--turn-hold-steps",
-        "5",
-        "--json",
-        "--trace",
-        trace.to_str().unwrap(),
-    ]);
+        &[
+            "--seed",
+            "3",
+            "--turn-hold-steps",
+            "5",
+            "--json",
+            "--trace",
+            trace.to_str().unwrap(),
+        ],
+    );
     let summary: serde_json::Value = serde_json::from_str(line.trim()).unwrap();
     assert_eq!(
         summary["choice_override"]["turn_hold_steps"], 5,
@@ -421,27 +400,23 @@ fn the_visit_window_of_a_drive_can_be_set_and_changes_what_the_band_shows() {
     // drive (0), only floor never entered is. The band the policy sees differs, so the drives
     // do: if the flag were ignored, the two would be the same drive.
     let tmp = TempDir::new("eval-visit-window");
-    let weights =
-        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("web/models/dqn-simple.mdrl");
-    let weights = weights.to_str().unwrap();
+    let shipped = Path::new(env!("CARGO_MANIFEST_DIR")).join("web/models/dqn-simple.mdrl");
     let drive = |window: &str| {
         let trace = tmp.0.join(format!("trace-{window}.jsonl"));
-        let line = ok(&[
-            "eval",
-            "--weights",
-            weights,
-            "--world",
+        let line = eval(
+            &shipped,
             "simple",
-            "--steps",
             "600",
-            "--seed",
-            "3",
-            "--visit-window-steps",
-            window,
-            "--json",
-            "--trace",
-            trace.to_str().unwrap(),
-        ]);
+            &[
+                "--seed",
+                "3",
+                "--visit-window-steps",
+                window,
+                "--json",
+                "--trace",
+                trace.to_str().unwrap(),
+            ],
+        );
         let summary: serde_json::Value = serde_json::from_str(line.trim()).unwrap();
         assert_eq!(
             summary["choice_override"]["visit_window_steps"].to_string(),
@@ -459,24 +434,20 @@ fn the_visit_window_of_a_drive_can_be_set_and_changes_what_the_band_shows() {
     assert_eq!(whole_drive.len(), 600);
     assert_ne!(whole_drive, one_step);
     // The table says so, with no action-choice flag beside it.
-    let table = ok(&[
-        "eval",
-        "--weights",
-        weights,
-        "--world",
-        "simple",
-        "--steps",
-        "50",
-        "--visit-window-steps",
-        "0",
-    ]);
+    let table = eval(&shipped, "simple", "50", &["--visit-window-steps", "0"]);
     assert!(
         table.contains("visit window    0 steps") && !table.contains("action choice"),
         "{table}"
     );
     assert!(
-        refused(&["eval", "--weights", weights, "--visit-window-steps", "-5"])
-            .contains("--visit-window-steps")
+        refused(&[
+            "eval",
+            "--weights",
+            shipped.to_str().unwrap(),
+            "--visit-window-steps",
+            "-5"
+        ])
+        .contains("--visit-window-steps")
     );
 }
 
