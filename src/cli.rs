@@ -482,6 +482,9 @@ pub struct SimArgs {
     /// Seed of the sensor noise and of the policy's random choices.
     #[arg(long, default_value_t = 0, allow_negative_numbers = true)]
     pub seed: u64,
+    /// Print one JSON line instead: the evaluation record a sweep stores for a baseline.
+    #[arg(long)]
+    pub json: bool,
 }
 
 fn parse_pose(text: &str) -> Result<Pose, String> {

@@ -162,6 +162,34 @@ fn sim_drives_a_policy_and_reports_exploration() {
 }
 
 #[test]
+fn sim_prints_the_evaluation_record_as_json_and_drives_the_frontier_explorer() {
+    let run = |policy: &str| -> serde_json::Value {
+        let output = mdrl(&[
+            "sim", "--world", "simple", "--steps", "2000", "--policy", policy, "--seed", "31",
+            "--json",
+        ]);
+        assert!(output.status.success());
+        serde_json::from_str(stdout(&output).trim()).expect("one JSON line")
+    };
+    let frontier = run("frontier");
+    assert_eq!(frontier["policy"], "frontier");
+    assert_eq!(frontier["world"], "simple");
+    assert_eq!(frontier["steps"], 2000);
+    // Driven again, the same record: a seeded drive is reproduced.
+    assert_eq!(run("frontier"), frontier, "a seeded drive is reproduced");
+    let forward = run("forward");
+    assert!(
+        forward["collisions_per_1k"].as_f64().unwrap() > 500.0,
+        "{forward}"
+    );
+    assert!(
+        frontier["collisions_per_1k"].as_f64().unwrap() < 10.0
+            && frontier["coverage"].as_f64().unwrap() > forward["coverage"].as_f64().unwrap(),
+        "{frontier}"
+    );
+}
+
+#[test]
 fn bad_arguments_get_one_line_naming_the_argument() {
     assert!(refused(&["sim", "--steps", "-5"]).contains("--steps"));
     assert!(refused(&["sim", "--steps", "many"]).contains("--steps"));

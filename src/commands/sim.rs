@@ -16,6 +16,13 @@ pub fn run(args: SimArgs) -> Result<(), String> {
     let started = Instant::now();
     let result = evaluate_baseline(args.policy, world, args.steps, args.seed, args.seed)?;
     let seconds = started.elapsed().as_secs_f64();
+    if args.json {
+        println!(
+            "{}",
+            serde_json::to_string(&result).map_err(|e| e.to_string())?
+        );
+        return Ok(());
+    }
     let steps = args.steps as f64;
     println!(
         "world {}, policy {}, seed {}, {} steps ({:.0} s of robot time)",
