@@ -500,10 +500,8 @@ fn parse_pose(text: &str) -> Result<Pose, String> {
 }
 
 fn parse_policy(text: &str) -> Result<BaselinePolicy, String> {
-    BaselinePolicy::from_name(text).ok_or_else(|| {
-        let names: Vec<&str> = BaselinePolicy::ALL.iter().map(|p| p.name()).collect();
-        format!("expected one of {}", names.join(", "))
-    })
+    BaselinePolicy::from_name(text)
+        .ok_or_else(|| format!("expected one of {}", BaselinePolicy::names()))
 }
 
 /// Prints help and version as clap does; any other error as its first line only, which names

@@ -9,12 +9,8 @@ use crate::world_arg;
 
 pub fn run(args: SimArgs) -> Result<(), String> {
     let world = world_arg::resolve(&args.world)?;
-    let free_area_m2 = mdrl_sim::SimBody::new(world.clone(), mdrl_sim::SimConfig::default(), 0)
-        .map_err(|e| e.to_string())?
-        .coverage()
-        .free_area_m2();
     let started = Instant::now();
-    let result = evaluate_baseline(args.policy, world, args.steps, args.seed, args.seed)?;
+    let result = evaluate_baseline(args.policy, world.clone(), args.steps, args.seed, args.seed)?;
     let seconds = started.elapsed().as_secs_f64();
     if args.json {
         println!(
@@ -23,6 +19,10 @@ pub fn run(args: SimArgs) -> Result<(), String> {
         );
         return Ok(());
     }
+    let free_area_m2 = mdrl_sim::SimBody::new(world, mdrl_sim::SimConfig::default(), 0)
+        .map_err(|e| e.to_string())?
+        .coverage()
+        .free_area_m2();
     let steps = args.steps as f64;
     println!(
         "world {}, policy {}, seed {}, {} steps ({:.0} s of robot time)",

@@ -261,7 +261,7 @@ impl SweepSpec {
             if BaselinePolicy::from_name(name).is_none() {
                 return Err(error(
                     format!("baselines[{i}]"),
-                    format!("\"{name}\" is not a baseline (random, forward, wander, frontier)"),
+                    format!("\"{name}\" is not a baseline ({})", BaselinePolicy::names()),
                 ));
             }
             if self.baselines[..i].contains(name) {

@@ -21,9 +21,10 @@ pub enum BaselinePolicy {
     /// Forward until an IR sensor reads near or a move collides, then turn towards the side
     /// with more room for a few steps: a reactive explorer with no memory.
     Wander,
-    /// Steers along the shortest path over the floor it has seen to the nearest seen floor it
-    /// has not been near, turning away from obstacles as `wander` does: classical
-    /// frontier-based exploration on odometry and the camera (`crate::frontier_explorer`).
+    /// Steers along the shortest path over the floor it has seen to the seen floor it can
+    /// reach soonest and has not covered, holding back Forward where an IR reading, a bumper or
+    /// a blocked move says it would hit something: classical frontier-based exploration on
+    /// odometry, the camera and the IR (`crate::frontier_explorer`).
     Frontier,
 }
 
@@ -40,6 +41,12 @@ impl BaselinePolicy {
             Self::Wander => "wander",
             Self::Frontier => "frontier",
         }
+    }
+
+    /// Every baseline's name, comma-separated, for help and errors.
+    pub fn names() -> String {
+        let names: Vec<&str> = Self::ALL.iter().map(|p| p.name()).collect();
+        names.join(", ")
     }
 
     /// The policy called `name`, if there is one.
@@ -148,5 +155,6 @@ mod tests {
             assert_eq!(BaselinePolicy::from_name(policy.name()), Some(policy));
         }
         assert_eq!(BaselinePolicy::from_name("spin"), None);
+        assert_eq!(BaselinePolicy::names(), "random, forward, wander, frontier");
     }
 }

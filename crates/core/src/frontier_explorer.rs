@@ -27,16 +27,13 @@ use std::collections::hash_map::Entry;
 use std::collections::{HashMap, HashSet, VecDeque};
 
 use crate::action::DiscreteAction;
-use crate::config::FusionConfig;
+use crate::config::{ActionConfig, FusionConfig, RewardConfig, RobotConfig};
+use crate::frontier_band::SEEN_RANGE_M;
 use crate::kinematics::{Pose, normalize_angle};
 use crate::novelty::cell_of;
 use crate::rng::Rng;
 use crate::sensors::{RANGE_LEFT, RANGE_RIGHT, RawSensors};
 use crate::visit_band::column_rays;
-
-/// Side of the explorer's cells, metres: the novelty bonus's default cell, as the frontier
-/// band's memory uses.
-const CELL_M: f32 = 0.25;
 
 /// A cell counts as covered once the body's centre comes this near the cell's centre, metres:
 /// the body's radius (0.177 m) and a little, as the coverage metric counts a cell whose centre
@@ -45,13 +42,9 @@ const CELL_M: f32 = 0.25;
 const REACHED_M: f32 = 0.2;
 
 /// How far short of what a column's ray meets the explorer counts floor as open for the body,
-/// metres: the range at which it holds back Forward, and a cell, so that it does not target
-/// floor it would stop short of.
-const STANDOFF_M: f32 = REFLEX_M + CELL_M;
-
-/// How far along each column's ray the camera's view marks floor as open, metres (the
-/// frontier band's `SEEN_RANGE_M`).
-const SEEN_RANGE_M: f32 = 3.0;
+/// metres: the range at which it holds back Forward, and a cell (0.25 m), so that it does not
+/// target floor it would stop short of.
+const STANDOFF_M: f32 = REFLEX_M + 0.25;
 
 /// Range below which the explorer holds back a Forward move, metres. Nearer than `wander`'s
 /// 0.45 m: the plan keeps to floor seen at least [`STANDOFF_M`] clear, and a reflex that fired
@@ -63,12 +56,6 @@ const LOOKAHEAD_CELLS: usize = 3;
 
 /// Bearing within which the explorer drives on instead of turning, radians (about 14°).
 const ALIGNED_RAD: f32 = 0.25;
-
-/// Radians one turning step turns: 1.0 rad/s for 0.2 s (`ActionConfig`'s defaults).
-const TURN_PER_STEP_RAD: f32 = 0.2;
-
-/// Metres one Forward step drives: 0.25 m/s for 0.2 s (`ActionConfig`'s defaults).
-const FORWARD_PER_STEP_M: f32 = 0.05;
 
 /// Steps a target may be pursued before the explorer gives it up as out of the body's reach.
 const GIVE_UP_STEPS: u32 = 60;
@@ -92,11 +79,20 @@ pub struct FrontierExplorer {
     /// A turn in progress and the steps it has left.
     turn: Option<(DiscreteAction, u32)>,
     fusion: FusionConfig,
+    /// Side of the explorer's cells, metres: the novelty bonus's default cell (0.25 m), as the
+    /// frontier band's memory uses.
+    cell_m: f32,
+    /// Radians one turning step turns and metres one Forward step drives, with the default
+    /// actions and control period (1.0 rad/s and 0.25 m/s for 0.2 s).
+    turn_per_step_rad: f32,
+    forward_per_step_m: f32,
 }
 
 impl FrontierExplorer {
     /// An explorer that has seen nothing, drawing its random turn lengths from `seed`.
     pub fn new(seed: u64) -> Self {
+        let actions = ActionConfig::default();
+        let period_s = RobotConfig::default().control_period_s;
         Self {
             rng: Rng::new(seed),
             seen: HashSet::new(),
@@ -106,6 +102,9 @@ impl FrontierExplorer {
             target: None,
             turn: None,
             fusion: FusionConfig::default(),
+            cell_m: RewardConfig::default().novelty_cell_m,
+            turn_per_step_rad: actions.turn_rate_radps * period_s,
+            forward_per_step_m: actions.forward_speed_mps * period_s,
         }
     }
 
@@ -128,7 +127,7 @@ impl FrontierExplorer {
                 // cleaner sweeps a room again, rather than drive blind.
                 self.reached.clear();
                 self.given_up.clear();
-                self.remember(sensors, pose);
+                self.mark_covered(pose);
                 self.plan(pose)
             }
         };
@@ -163,7 +162,7 @@ impl FrontierExplorer {
         } else {
             DiscreteAction::Right
         };
-        let steps = (bearing.abs() / TURN_PER_STEP_RAD).round().max(1.0) as u32;
+        let steps = (bearing.abs() / self.turn_per_step_rad).round().max(1.0) as u32;
         self.start_turn(action, steps)
     }
 
@@ -185,17 +184,24 @@ impl FrontierExplorer {
     /// Closes the floor cells 0.25 and 0.5 m ahead of the body at `pose` to the plan.
     fn block_ahead(&mut self, pose: Pose) {
         let (sin, cos) = pose.yaw.sin_cos();
-        for d in [CELL_M, 2.0 * CELL_M] {
-            let cell = cell_of(pose.x + cos * d, pose.y + sin * d, CELL_M);
-            if cell != cell_of(pose.x, pose.y, CELL_M) {
+        for d in [self.cell_m, 2.0 * self.cell_m] {
+            let cell = cell_of(pose.x + cos * d, pose.y + sin * d, self.cell_m);
+            if cell != cell_of(pose.x, pose.y, self.cell_m) {
                 self.blocked.insert(cell);
                 self.seen.remove(&cell);
             }
         }
     }
 
-    /// Marks what the camera shows open and the cells the body is near.
+    /// Marks what the camera shows open and the cells under the body.
     fn remember(&mut self, sensors: &RawSensors, pose: Pose) {
+        self.see(sensors, pose);
+        self.mark_covered(pose);
+    }
+
+    /// Marks the floor each image column shows open, [`STANDOFF_M`] short of what it meets.
+    fn see(&mut self, sensors: &RawSensors, pose: Pose) {
+        let cell_m = self.cell_m;
         // A column with no reading (nearer than the camera's 0.5 m or beyond its 5 m) shows
         // nothing open: near a wall it would show the floor behind the wall.
         for ray in column_rays(sensors, &self.fusion)
@@ -204,19 +210,23 @@ impl FrontierExplorer {
         {
             let reach = (ray.open_m - STANDOFF_M).min(SEEN_RANGE_M);
             let (sin, cos) = (pose.yaw + ray.bearing).sin_cos();
-            let mut d = CELL_M;
+            let mut d = cell_m;
             while d <= reach {
-                let cell = cell_of(pose.x + cos * d, pose.y + sin * d, CELL_M);
+                let cell = cell_of(pose.x + cos * d, pose.y + sin * d, cell_m);
                 if !self.blocked.contains(&cell) {
                     self.seen.insert(cell);
                 }
-                d += CELL_M;
+                d += cell_m;
             }
         }
-        let (cx, cy) = cell_of(pose.x, pose.y, CELL_M);
+    }
+
+    /// Marks the cells whose centres are within [`REACHED_M`] of the body's centre as covered.
+    fn mark_covered(&mut self, pose: Pose) {
+        let (cx, cy) = cell_of(pose.x, pose.y, self.cell_m);
         for gy in cy - 2..=cy + 2 {
             for gx in cx - 2..=cx + 2 {
-                let (x, y) = centre((gx, gy));
+                let (x, y) = self.centre((gx, gy));
                 if (x - pose.x).powi(2) + (y - pose.y).powi(2) <= REACHED_M * REACHED_M {
                     self.reached.insert((gx, gy));
                 }
@@ -234,7 +244,7 @@ impl FrontierExplorer {
     /// would spin the body in place: a turn shows new floor at the edge of the camera's view,
     /// which is then the nearest frontier, so the next step turns further the same way.
     fn plan(&mut self, pose: Pose) -> Option<(f32, f32)> {
-        let start = cell_of(pose.x, pose.y, CELL_M);
+        let start = cell_of(pose.x, pose.y, self.cell_m);
         let kept = self.target.and_then(|(goal, steps)| {
             if !self.is_frontier(goal) {
                 return None;
@@ -257,30 +267,66 @@ impl FrontierExplorer {
                 path
             }
         };
-        Some(centre(path[LOOKAHEAD_CELLS.min(path.len() - 1)]))
+        Some(self.centre(path[LOOKAHEAD_CELLS.min(path.len() - 1)]))
     }
 
     /// The path to the frontier cell the body can reach soonest: steps of driving along the
     /// shortest path plus steps of turning to face the cell. The nearest cell by path alone is
     /// often one beside the body, a quarter turn for one cell's gain.
     fn cheapest_frontier(&self, start: (i32, i32), pose: Pose) -> Option<Vec<(i32, i32)>> {
-        let steps_per_cell = CELL_M / FORWARD_PER_STEP_M;
+        let steps_per_cell = self.cell_m / self.forward_per_step_m;
         let mut best: Option<(f32, (i32, i32))> = None;
+        let parent = self.breadth_first(start, |cell, depth| {
+            let drive = depth as f32 * steps_per_cell;
+            if best.is_some_and(|(cost, _)| drive > cost) {
+                // Every cell from here on costs more to drive to than the best costs in all.
+                return true;
+            }
+            if cell != start && self.is_frontier(cell) {
+                let (x, y) = self.centre(cell);
+                let bearing = normalize_angle((y - pose.y).atan2(x - pose.x) - pose.yaw);
+                let cost = drive + bearing.abs() / self.turn_per_step_rad;
+                if best.is_none_or(|(b, _)| cost < b) {
+                    best = Some((cost, cell));
+                }
+            }
+            false
+        });
+        let (_, goal) = best?;
+        Some(path_back(&parent, start, goal))
+    }
+
+    /// The shortest path (`start` first) to the nearest cell that is a `goal`.
+    fn search(
+        &self,
+        start: (i32, i32),
+        goal: impl Fn((i32, i32)) -> bool,
+    ) -> Option<Vec<(i32, i32)>> {
+        let mut found = None;
+        let parent = self.breadth_first(start, |cell, _| {
+            let stop = goal(cell);
+            if stop {
+                found = Some(cell);
+            }
+            stop
+        });
+        found.map(|cell| path_back(&parent, start, cell))
+    }
+
+    /// Breadth-first search, 4-connected, from `start` over cells seen open or reached, handing
+    /// each cell taken from the queue and its depth to `visit` until it says stop, the queue
+    /// empties or [`SEARCH_LIMIT`] cells are found: the links back towards `start`.
+    fn breadth_first(
+        &self,
+        start: (i32, i32),
+        mut visit: impl FnMut((i32, i32), u32) -> bool,
+    ) -> HashMap<(i32, i32), (i32, i32)> {
         let mut parent = HashMap::new();
         parent.insert(start, start);
         let mut queue = VecDeque::from([(start, 0u32)]);
         while let Some((cell, depth)) = queue.pop_front() {
-            let drive = depth as f32 * steps_per_cell;
-            if best.is_some_and(|(cost, _)| drive > cost) || parent.len() > SEARCH_LIMIT {
+            if visit(cell, depth) || parent.len() > SEARCH_LIMIT {
                 break;
-            }
-            if cell != start && self.is_frontier(cell) {
-                let (x, y) = centre(cell);
-                let bearing = normalize_angle((y - pose.y).atan2(x - pose.x) - pose.yaw);
-                let cost = drive + bearing.abs() / TURN_PER_STEP_RAD;
-                if best.is_none_or(|(b, _)| cost < b) {
-                    best = Some((cost, cell));
-                }
             }
             for next in self.open_neighbours(cell) {
                 if let Entry::Vacant(entry) = parent.entry(next) {
@@ -289,35 +335,15 @@ impl FrontierExplorer {
                 }
             }
         }
-        let (_, goal) = best?;
-        Some(path_back(&parent, start, goal))
+        parent
     }
 
-    /// Breadth-first search, 4-connected, from `start` over cells seen open or reached: the
-    /// path (`start` first) to the nearest cell that is a `goal`.
-    fn search(
-        &self,
-        start: (i32, i32),
-        goal: impl Fn((i32, i32)) -> bool,
-    ) -> Option<Vec<(i32, i32)>> {
-        let mut parent = HashMap::new();
-        parent.insert(start, start);
-        let mut queue = VecDeque::from([start]);
-        while let Some(cell) = queue.pop_front() {
-            if goal(cell) {
-                return Some(path_back(&parent, start, cell));
-            }
-            if parent.len() > SEARCH_LIMIT {
-                return None;
-            }
-            for next in self.open_neighbours(cell) {
-                if let Entry::Vacant(entry) = parent.entry(next) {
-                    entry.insert(cell);
-                    queue.push_back(next);
-                }
-            }
-        }
-        None
+    /// The centre of `cell`, metres.
+    fn centre(&self, cell: (i32, i32)) -> (f32, f32) {
+        (
+            (cell.0 as f32 + 0.5) * self.cell_m,
+            (cell.1 as f32 + 0.5) * self.cell_m,
+        )
     }
 
     /// The 4-connected neighbours of `cell` that are open to the plan: seen open or covered.
@@ -349,14 +375,6 @@ fn path_back(
     }
     path.reverse();
     path
-}
-
-/// The centre of `cell`, metres.
-fn centre(cell: (i32, i32)) -> (f32, f32) {
-    (
-        (cell.0 as f32 + 0.5) * CELL_M,
-        (cell.1 as f32 + 0.5) * CELL_M,
-    )
 }
 
 #[cfg(test)]
