@@ -76,6 +76,13 @@ pub struct DqnConfig {
     /// training room is learnt in its mirror image too. Off in every preset; off leaves the
     /// update as it was.
     pub mirror: bool,
+    /// A dueling head (Wang et al. 2016; [`crate::networks::DqnNetConfig::dueling`]): the
+    /// network values the state once and each action by its advantage over the others. Here
+    /// the state's value (how open the room is ahead) is most of every Q value, and what new
+    /// floor a turn leads to is a small difference between actions, which one output per
+    /// action has to learn three times over. Off in every preset; off leaves the network the
+    /// paper's.
+    pub dueling: bool,
 }
 
 /// The most steps a multi-step return may take (`dqn.n_step`): Rainbow uses 3, and by 10
@@ -97,6 +104,7 @@ impl Default for DqnConfig {
             max_grad_norm: 0.0,
             n_step: 1,
             mirror: false,
+            dueling: false,
         }
     }
 }
@@ -209,7 +217,9 @@ impl DqnAgent {
     ) -> Self {
         let train_device = device.clone().autodiff();
         let online = seeded_init(
-            DqnNetConfig::new(stack_frames).init(&train_device),
+            DqnNetConfig::new(stack_frames)
+                .with_dueling(config.dueling)
+                .init(&train_device),
             init_rng,
         );
         let target = online.valid();
@@ -373,7 +383,9 @@ impl DqnAgent {
 
     /// A blank network of this agent's shape on `device`, to load records into.
     pub fn blank_network(&self, device: &Device) -> DqnNet {
-        DqnNetConfig::new(self.stack_frames).init(device)
+        DqnNetConfig::new(self.stack_frames)
+            .with_dueling(self.config.dueling)
+            .init(device)
     }
 }
 

@@ -234,7 +234,9 @@ impl Policy {
         let n = header.stack_frames;
         let net = match header.algorithm {
             Algorithm::Dqn => PolicyNet::Dqn(load_module(
-                DqnNetConfig::new(n).init(device),
+                DqnNetConfig::new(n)
+                    .with_dueling(header.training.as_ref().is_some_and(|t| t.dqn.dueling))
+                    .init(device),
                 container.get("policy")?,
                 "policy",
             )?),

@@ -126,6 +126,35 @@ fn the_fusion_a_policy_was_trained_with_travels_with_its_weights_into_acting() {
 /// learning on (`mdrl eval --learn`) repeat them; a file from before the field existed learns
 /// on with the preset's.
 #[test]
+fn a_dueling_network_round_trips_and_its_file_says_it_is_one() {
+    let device = cpu_device();
+    let mut trained = RunConfig::preset("dqn-n1").unwrap();
+    trained.dqn.dueling = true;
+    let agent = Agent::Dqn(DqnAgent::new(
+        trained.dqn.clone(),
+        1,
+        &device,
+        &mut Rng::new(1),
+    ));
+    let dueling = WeightsHeader {
+        training: Some(TrainingSettings::of(&trained)),
+        ..header(Algorithm::Dqn, 1)
+    };
+    let policy = Policy::from_agent(&agent, dueling.clone(), &device);
+    let bytes = policy.to_bytes();
+    let loaded = Policy::from_bytes(&bytes, &device).unwrap();
+    assert!(loaded.run_config().dqn.dueling);
+    assert_eq!(
+        loaded.act(&state(1)).unwrap(),
+        policy.act(&state(1)).unwrap()
+    );
+    // The same parameters under a header that says the paper's network do not fit it.
+    let mismatched = Policy::from_agent(&agent, header(Algorithm::Dqn, 1), &device).to_bytes();
+    let error = Policy::from_bytes(&mismatched, &device).unwrap_err();
+    assert!(error.0.contains("does not fit"), "{error}");
+}
+
+#[test]
 fn the_training_settings_travel_with_the_weights_into_learning_on() {
     let device = cpu_device();
     let mut trained = RunConfig::preset("dqn-n8").unwrap();

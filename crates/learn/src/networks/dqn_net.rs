@@ -1,5 +1,6 @@
 //! The discrete-action network (paper Fig. 4): the conv trunk, FC 512, FC 256, and one Q value
-//! per action (Left, Right, Forward).
+//! per action (Left, Right, Forward); optionally with a dueling head (Wang et al. 2016), our
+//! extension, off in every preset.
 
 use burn::nn::{Linear, LinearConfig};
 use burn::prelude::*;
@@ -15,6 +16,10 @@ pub struct DqnNetConfig {
     /// Actions, one Q output each.
     #[config(default = 3)]
     pub actions: usize,
+    /// A dueling head: Q(s, a) = V(s) + A(s, a) − mean_a′ A(s, a′), V and A both from the FC 256
+    /// features (`dqn.dueling`). Off: the paper's one linear layer to the Q values.
+    #[config(default = false)]
+    pub dueling: bool,
 }
 
 /// Q(s, ·) for a stacked state.
@@ -23,7 +28,10 @@ pub struct DqnNet {
     trunk: ConvTrunk,
     fc1: Linear,
     fc2: Linear,
+    /// The Q values, or with a dueling head the advantages A(s, ·).
     out: Linear,
+    /// The dueling head's state value V(s); none in the paper's network.
+    value: Option<Linear>,
 }
 
 impl DqnNetConfig {
@@ -34,6 +42,7 @@ impl DqnNetConfig {
             fc1: LinearConfig::new(TRUNK_FEATURES, 512).init(device),
             fc2: LinearConfig::new(512, 256).init(device),
             out: LinearConfig::new(256, self.actions).init(device),
+            value: self.dueling.then(|| LinearConfig::new(256, 1).init(device)),
         }
     }
 }
@@ -46,6 +55,66 @@ impl DqnNet {
         let x = self.trunk.forward(state); // [batch, 1536]
         let x = relu(self.fc1.forward(x)); // [batch, 512]
         let x = relu(self.fc2.forward(x)); // [batch, 256]
-        self.out.forward(x)
+        let out = self.out.forward(x.clone()); // [batch, actions]
+        match &self.value {
+            None => out,
+            // The advantages' mean is taken out so that V and A are identifiable (Wang et al.
+            // 2016, eq. 9).
+            Some(value) => value.forward(x) + out.clone() - out.mean_dim(1), // [batch, actions]
+        }
+    }
+
+    /// Whether the network has a dueling head.
+    pub fn is_dueling(&self) -> bool {
+        self.value.is_some()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::cpu_device;
+
+    fn state(batch: usize) -> Tensor<4> {
+        let values: Vec<f32> = (0..batch * 60 * 80)
+            .map(|i| ((i * 7919) % 1000) as f32 / 1000.0)
+            .collect();
+        Tensor::<1>::from_floats(values.as_slice(), &cpu_device()).reshape([batch, 1, 60, 80])
+    }
+
+    fn values<const D: usize>(tensor: Tensor<D>) -> Vec<f32> {
+        tensor.into_data().try_to_vec::<f32>().unwrap()
+    }
+
+    #[test]
+    fn the_dueling_head_is_the_value_plus_the_advantages_less_their_mean() {
+        let net = DqnNetConfig::new(1).with_dueling(true).init(&cpu_device());
+        assert!(net.is_dueling());
+        let features = relu(
+            net.fc2
+                .forward(relu(net.fc1.forward(net.trunk.forward(state(2))))),
+        );
+        let a = values(net.out.forward(features.clone())); // [2, 3]
+        let v = values(net.value.as_ref().unwrap().forward(features)); // [2, 1]
+        let q = values(net.forward(state(2)));
+        assert_eq!(q.len(), 6);
+        for row in 0..2 {
+            let mean_a = a[row * 3..row * 3 + 3].iter().sum::<f32>() / 3.0;
+            for action in 0..3 {
+                let expected = v[row] + a[row * 3 + action] - mean_a;
+                let got = q[row * 3 + action];
+                assert!((got - expected).abs() < 1e-5, "{got} against {expected}");
+            }
+            // So Q's mean over the actions is V.
+            let mean_q = q[row * 3..row * 3 + 3].iter().sum::<f32>() / 3.0;
+            assert!((mean_q - v[row]).abs() < 1e-5);
+        }
+    }
+
+    #[test]
+    fn the_papers_network_has_no_value_head() {
+        let net = DqnNetConfig::new(1).init(&cpu_device());
+        assert!(!net.is_dueling());
+        assert_eq!(net.forward(state(1)).dims(), [1, 3]);
     }
 }
