@@ -248,7 +248,7 @@ pub fn evaluate_baseline(
         if let Some(action) = previous {
             reward_sum += f64::from(reward(sensors.ranges, action, collided, &rewards));
         }
-        let action = Action::Discrete(agent.act_seeing(&sensors, body.pose(), collided));
+        let action = Action::Discrete(agent.act(&sensors, body.pose(), collided));
         turning_steps += u64::from(action.is_turning());
         collided = body
             .drive(action.to_twist(&actions))

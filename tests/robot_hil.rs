@@ -26,36 +26,38 @@ fn shipped_weights() -> PathBuf {
 }
 
 /// Weights for the learning tests to start from: a short seeded run with n = 1, which learns
-/// quickly enough on board for the battery test, made once per test binary.
+/// quickly enough on board for the battery test, made once per test binary. They live under
+/// cargo's temporary dir for integration tests, not the system's: a static is never dropped,
+/// so a [`TempDir`] there would leave 17 MB behind on every run.
 fn weights() -> &'static Path {
-    static WEIGHTS: OnceLock<(TempDir, PathBuf)> = OnceLock::new();
-    &WEIGHTS
-        .get_or_init(|| {
-            let dir = TempDir::new("hil-weights");
-            let out = Command::new(MDRL)
-                .args([
-                    "train", "--preset", "dqn-n1", "--world", "simple", "--steps", "300",
-                ])
-                .args(["--seed", "1", "--quiet", "--out"])
-                .arg(&dir.0)
-                .output()
-                .unwrap();
-            assert!(
-                out.status.success(),
-                "{}",
-                String::from_utf8_lossy(&out.stderr)
-            );
-            let run = std::fs::read_dir(&dir.0)
-                .unwrap()
-                .next()
-                .unwrap()
-                .unwrap()
-                .path();
-            let weights = run.join("weights.mdrl");
-            assert!(weights.is_file());
-            (dir, weights)
-        })
-        .1
+    static WEIGHTS: OnceLock<PathBuf> = OnceLock::new();
+    WEIGHTS.get_or_init(|| {
+        let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("hil-weights");
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).unwrap();
+        let out = Command::new(MDRL)
+            .args([
+                "train", "--preset", "dqn-n1", "--world", "simple", "--steps", "300",
+            ])
+            .args(["--seed", "1", "--quiet", "--out"])
+            .arg(&dir)
+            .output()
+            .unwrap();
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let run = std::fs::read_dir(&dir)
+            .unwrap()
+            .next()
+            .unwrap()
+            .unwrap()
+            .path();
+        let weights = run.join("weights.mdrl");
+        assert!(weights.is_file());
+        weights
+    })
 }
 
 /// A child process whose standard output is a log of JSON lines, collected as it comes.

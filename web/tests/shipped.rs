@@ -58,7 +58,7 @@ fn covers_more_than_random_and_collides_less(model_file: &str, what: &str) {
     let mut collided = false;
     for _ in 0..STEPS {
         let sensors = body.sense().unwrap();
-        let action = mdrl_core::Action::Discrete(random.act(sensors.ranges, collided));
+        let action = mdrl_core::Action::Discrete(random.act(&sensors, body.pose(), collided));
         collided = body
             .drive(action.to_twist(&mdrl_core::ActionConfig::default()))
             .unwrap()

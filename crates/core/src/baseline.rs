@@ -81,28 +81,16 @@ impl BaselineAgent {
     }
 
     /// The next action given the latest raw readings, the odometry pose and whether the last
-    /// move collided: what every baseline can be driven with. Only `frontier` uses the pose and
-    /// the depth image; the others act on the ranges as [`Self::act`] does.
-    pub fn act_seeing(
-        &mut self,
-        sensors: &RawSensors,
-        pose: Pose,
-        collided: bool,
-    ) -> DiscreteAction {
-        match self.explorer.as_mut() {
-            Some(explorer) => explorer.act(sensors, pose, collided),
-            None => self.act(sensors.ranges, collided),
-        }
-    }
-
-    /// The next action given the latest ranges (left, centre, right) and whether the last move
-    /// collided. `frontier`, which needs the pose and the camera ([`Self::act_seeing`]), drives
-    /// as `wander` on the ranges alone.
-    pub fn act(&mut self, ranges: [f32; 3], collided: bool) -> DiscreteAction {
-        match self.policy {
-            BaselinePolicy::Random => DiscreteAction::ALL[self.rng.below(3) as usize],
-            BaselinePolicy::Forward => DiscreteAction::Forward,
-            BaselinePolicy::Wander | BaselinePolicy::Frontier => self.wander(ranges, collided),
+    /// move collided. Only `frontier` uses the pose and the depth image; the others act on the
+    /// ranges alone.
+    pub fn act(&mut self, sensors: &RawSensors, pose: Pose, collided: bool) -> DiscreteAction {
+        match (self.policy, self.explorer.as_mut()) {
+            (BaselinePolicy::Random, _) => DiscreteAction::ALL[self.rng.below(3) as usize],
+            (BaselinePolicy::Forward, _) => DiscreteAction::Forward,
+            (BaselinePolicy::Frontier, Some(explorer)) => explorer.act(sensors, pose, collided),
+            (BaselinePolicy::Wander | BaselinePolicy::Frontier, _) => {
+                self.wander(sensors.ranges, collided)
+            }
         }
     }
 
@@ -135,15 +123,22 @@ impl BaselineAgent {
 mod tests {
     use super::*;
 
+    fn act(agent: &mut BaselineAgent, ranges: [f32; 3], collided: bool) -> DiscreteAction {
+        agent.act(&RawSensors::blank(ranges), Pose::default(), collided)
+    }
+
     #[test]
     fn wanderer_turns_towards_the_open_side_when_near() {
         let mut agent = BaselineAgent::new(BaselinePolicy::Wander, 1);
-        let first = agent.act([1.5, 0.3, 0.4], false);
+        let first = act(&mut agent, [1.5, 0.3, 0.4], false);
         assert_eq!(first, DiscreteAction::Left, "more room on the left");
         let mut agent = BaselineAgent::new(BaselinePolicy::Wander, 1);
-        assert_eq!(agent.act([0.2, 0.3, 1.9], true), DiscreteAction::Right);
         assert_eq!(
-            agent.act([2.0, 2.0, 2.0], false),
+            act(&mut agent, [0.2, 0.3, 1.9], true),
+            DiscreteAction::Right
+        );
+        assert_eq!(
+            act(&mut agent, [2.0, 2.0, 2.0], false),
             DiscreteAction::Right,
             "keeps turning"
         );

@@ -23,7 +23,7 @@ fn sim_step(c: &mut Criterion) {
             b.iter(|| {
                 body.sense_into(&mut sensors);
                 fusion::fuse_into(&sensors, &fusion_config, &mut frame);
-                let action = agent.act(sensors.ranges, collided);
+                let action = agent.act(&sensors, body.pose(), collided);
                 collided = body.drive(action.to_twist(&actions)).unwrap().collided;
                 std::hint::black_box(&frame);
             })

@@ -14,7 +14,7 @@ fn drive(policy: BaselinePolicy, steps: usize, seed: u64) -> (f32, u64) {
     let mut collided = false;
     for _ in 0..steps {
         body.sense_into(&mut sensors);
-        let action = agent.act_seeing(&sensors, body.pose(), collided);
+        let action = agent.act(&sensors, body.pose(), collided);
         collided = body
             .drive(action.to_twist(&ActionConfig::default()))
             .expect("drives")
