@@ -58,11 +58,19 @@ impl BaselinePolicy {
 /// A running baseline with the little state the wanderer keeps between steps.
 #[derive(Debug, Clone)]
 pub struct BaselineAgent {
-    policy: BaselinePolicy,
+    /// The policy, and the frontier explorer's memory where it is `frontier`.
+    kind: Kind,
     rng: Rng,
     turn: Option<(DiscreteAction, u32)>,
-    /// The frontier explorer's memory, for `Frontier` only.
-    explorer: Option<Box<FrontierExplorer>>,
+}
+
+/// What a [`BaselineAgent`] drives with: only the frontier explorer keeps a memory of its own.
+#[derive(Debug, Clone)]
+enum Kind {
+    Random,
+    Forward,
+    Wander,
+    Frontier(Box<FrontierExplorer>),
 }
 
 /// Range below which the wanderer turns away, metres.
@@ -71,12 +79,16 @@ const WANDER_NEAR_M: f32 = 0.45;
 impl BaselineAgent {
     /// A `policy` drawing its random choices from `seed`.
     pub fn new(policy: BaselinePolicy, seed: u64) -> Self {
+        let kind = match policy {
+            BaselinePolicy::Random => Kind::Random,
+            BaselinePolicy::Forward => Kind::Forward,
+            BaselinePolicy::Wander => Kind::Wander,
+            BaselinePolicy::Frontier => Kind::Frontier(Box::new(FrontierExplorer::new(seed))),
+        };
         Self {
-            policy,
+            kind,
             rng: Rng::new(seed),
             turn: None,
-            explorer: (policy == BaselinePolicy::Frontier)
-                .then(|| Box::new(FrontierExplorer::new(seed))),
         }
     }
 
@@ -84,13 +96,11 @@ impl BaselineAgent {
     /// move collided. Only `frontier` uses the pose and the depth image; the others act on the
     /// ranges alone.
     pub fn act(&mut self, sensors: &RawSensors, pose: Pose, collided: bool) -> DiscreteAction {
-        match (self.policy, self.explorer.as_mut()) {
-            (BaselinePolicy::Random, _) => DiscreteAction::ALL[self.rng.below(3) as usize],
-            (BaselinePolicy::Forward, _) => DiscreteAction::Forward,
-            (BaselinePolicy::Frontier, Some(explorer)) => explorer.act(sensors, pose, collided),
-            (BaselinePolicy::Wander | BaselinePolicy::Frontier, _) => {
-                self.wander(sensors.ranges, collided)
-            }
+        match &mut self.kind {
+            Kind::Random => DiscreteAction::ALL[self.rng.below(3) as usize],
+            Kind::Forward => DiscreteAction::Forward,
+            Kind::Wander => self.wander(sensors.ranges, collided),
+            Kind::Frontier(explorer) => explorer.act(sensors, pose, collided),
         }
     }
 

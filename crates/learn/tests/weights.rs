@@ -122,9 +122,7 @@ fn the_fusion_a_policy_was_trained_with_travels_with_its_weights_into_acting() {
     assert_eq!(legacy.fusion, FusionConfig::default());
 }
 
-/// A run's reward, action scales and agent settings travel with its weights, so acting and
-/// learning on (`mdrl eval --learn`) repeat them; a file from before the field existed learns
-/// on with the preset's.
+/// A dueling network's file says so in its training header, and loads into the network it names.
 #[test]
 fn a_dueling_network_round_trips_and_its_file_says_it_is_one() {
     let device = cpu_device();
@@ -154,6 +152,9 @@ fn a_dueling_network_round_trips_and_its_file_says_it_is_one() {
     assert!(error.0.contains("does not fit"), "{error}");
 }
 
+/// A run's reward, action scales and agent settings travel with its weights, so acting and
+/// learning on (`mdrl eval --learn`) repeat them; a file from before the field existed learns
+/// on with the preset's.
 #[test]
 fn the_training_settings_travel_with_the_weights_into_learning_on() {
     let device = cpu_device();

@@ -52,9 +52,7 @@ impl DqnNet {
     /// - state: `[batch, n, 60, 80]`
     /// - output: `[batch, actions]`, Q values, no activation
     pub fn forward(&self, state: Tensor<4>) -> Tensor<2> {
-        let x = self.trunk.forward(state); // [batch, 1536]
-        let x = relu(self.fc1.forward(x)); // [batch, 512]
-        let x = relu(self.fc2.forward(x)); // [batch, 256]
+        let x = self.features(state); // [batch, 256]
         let out = self.out.forward(x.clone()); // [batch, actions]
         match &self.value {
             None => out,
@@ -62,6 +60,13 @@ impl DqnNet {
             // 2016, eq. 9).
             Some(value) => value.forward(x) + out.clone() - out.mean_dim(1), // [batch, actions]
         }
+    }
+
+    /// The FC 256 features the head reads: `[batch, n, 60, 80]` to `[batch, 256]`.
+    fn features(&self, state: Tensor<4>) -> Tensor<2> {
+        let x = self.trunk.forward(state); // [batch, 1536]
+        let x = relu(self.fc1.forward(x)); // [batch, 512]
+        relu(self.fc2.forward(x))
     }
 
     /// Whether the network has a dueling head.
@@ -90,10 +95,7 @@ mod tests {
     fn the_dueling_head_is_the_value_plus_the_advantages_less_their_mean() {
         let net = DqnNetConfig::new(1).with_dueling(true).init(&cpu_device());
         assert!(net.is_dueling());
-        let features = relu(
-            net.fc2
-                .forward(relu(net.fc1.forward(net.trunk.forward(state(2))))),
-        );
+        let features = net.features(state(2));
         let a = values(net.out.forward(features.clone())); // [2, 3]
         let v = values(net.value.as_ref().unwrap().forward(features)); // [2, 1]
         let q = values(net.forward(state(2)));
