@@ -399,7 +399,7 @@ async fn changing_runs_from_another_machine_needs_the_token_and_reading_does_not
     let (status, created) = open.post_json("/api/runs", &run).await;
     assert_eq!(status, StatusCode::CREATED, "from this machine: {created}");
     let id = created["id"].as_str().unwrap().to_string();
-    let before = snapshot(&data.0.join("runs"));
+    let run_dirs = || std::fs::read_dir(data.0.join("runs")).unwrap().count();
     let changing = [
         ("POST", "/api/runs".to_string(), Some(run.as_str())),
         ("POST", format!("/api/runs/{id}/stop"), None),
@@ -452,7 +452,10 @@ async fn changing_runs_from_another_machine_needs_the_token_and_reading_does_not
         let (status, _) = common::send_from(&open, "GET", &uri, None, Some(REMOTE), None).await;
         assert_eq!(status, StatusCode::OK, "GET {uri}");
     }
+    assert_eq!(run_dirs(), 1, "no refused request made a run");
+    // Dropping the app waits for its run to end, so the files are still from here on.
     drop(open);
+    let before = snapshot(&data.0.join("runs"));
 
     // With a token: refused without it or with a wrong one, accepted with it, the scheme's
     // name in any case.

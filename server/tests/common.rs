@@ -38,6 +38,9 @@ pub fn site_root() -> PathBuf {
         .to_path_buf()
 }
 
+/// An app over a data folder. Dropped, it shuts its runner down as the server does on a
+/// signal and waits for every training thread to end, so no run of a finished test still
+/// writes into a folder the test is about to remove or to open again.
 pub struct TestApp {
     pub state: AppState,
     pub trigger: ShutdownTrigger,
@@ -192,6 +195,15 @@ impl TestApp {
     ) -> Vec<(String, Value)> {
         let body = self.open_events(id).await;
         read_events(body, until).await
+    }
+}
+
+impl Drop for TestApp {
+    fn drop(&mut self) {
+        self.trigger.fire();
+        // `from_state`'s trigger belongs to a state of its own: shut this one down as well.
+        self.state.runner.begin_shutdown();
+        self.state.runner.join();
     }
 }
 
