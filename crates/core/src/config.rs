@@ -304,6 +304,14 @@ pub struct RewardConfig {
     /// scales [0, 200] cm to [0, 1]).
     #[cfg_attr(feature = "openapi", schema(exclusive_minimum = 0.0))]
     pub range_scale_m: f32,
+    /// Weight of eq. 6's motion term, `A_forward − A_turning` (1 in the paper's reward). For a
+    /// discrete policy the term puts 2 a step between Forward and a turn, so over the 5 Forward
+    /// steps that cross a 0.25 m floor cell it is worth 10, twice a novelty bonus of 5 for
+    /// entering it: driving pays more than new floor does, and the learnt policies' lead over
+    /// `wander` is distance (sweeps/FINDINGS.md). Below 1 the bonus outweighs it
+    /// (docs/DECISIONS.md, "The motion term's weight").
+    #[cfg_attr(feature = "openapi", schema(minimum = 0.0))]
+    pub motion_weight: f32,
     /// Subtracted on a step whose move collided. 0 in the paper's reward.
     #[cfg_attr(feature = "openapi", schema(minimum = 0.0))]
     pub collision_penalty: f32,
@@ -347,6 +355,7 @@ impl Default for RewardConfig {
     fn default() -> Self {
         Self {
             range_scale_m: 2.0,
+            motion_weight: 1.0,
             collision_penalty: 0.0,
             continuous_turn_penalty: 0.0,
             novelty_bonus: 0.0,
@@ -362,6 +371,7 @@ impl RewardConfig {
     /// Checks that every field can work.
     pub fn validate(&self) -> Result<(), ConfigError> {
         positive("range_scale_m", self.range_scale_m)?;
+        non_negative("motion_weight", self.motion_weight)?;
         non_negative("collision_penalty", self.collision_penalty)?;
         non_negative("continuous_turn_penalty", self.continuous_turn_penalty)?;
         non_negative("novelty_bonus", self.novelty_bonus)?;
@@ -583,6 +593,7 @@ mod tests {
         assert_eq!(FusionConfig::default().band_columns, [27, 26, 27]);
         assert_eq!(MemoryConfig::default().stack_frames, 8);
         assert_eq!(MemoryConfig::default().replay_capacity, 50_000);
+        assert_eq!(RewardConfig::default().motion_weight, 1.0);
         for result in [
             RobotConfig::default().validate(),
             CameraConfig::default().validate(),
@@ -626,6 +637,11 @@ mod tests {
             ..RobotConfig::default()
         };
         assert_eq!(robot.validate().unwrap_err().field, "radius_m");
+        let reward = RewardConfig {
+            motion_weight: -0.5,
+            ..RewardConfig::default()
+        };
+        assert_eq!(reward.validate().unwrap_err().field, "motion_weight");
     }
 
     #[test]

@@ -3,7 +3,8 @@
 use crate::action::Action;
 use crate::config::RewardConfig;
 
-/// `R = (s_left + s_centre + s_right) + (A_forward − A_turning)`, ranges scaled to [0, 1].
+/// `R = (s_left + s_centre + s_right) + w (A_forward − A_turning)`, ranges scaled to [0, 1],
+/// `w` the config's `motion_weight` (1 in the paper's reward).
 ///
 /// Discrete: `A_forward` = 1 for Forward, `A_turning` = 1 for Left or Right. Continuous:
 /// `A_forward` = gas and `A_turning` = `continuous_turn_penalty` × |turn|, 0 in the paper's
@@ -24,7 +25,9 @@ pub fn reward(ranges: [f32; 3], action: Action, collided: bool, config: &RewardC
     } else {
         0.0
     };
-    external + forward - turning - penalty
+    // Weighted term by term, so that at weight 1 the sum is the paper's, bit for bit.
+    let w = config.motion_weight;
+    external + w * forward - w * turning - penalty
 }
 
 /// The reversal penalty of a step that takes `action` after `previous`: the config's
@@ -63,6 +66,40 @@ mod tests {
         assert!((r(DiscreteAction::Forward) - 2.75).abs() < 1e-6);
         assert!((r(DiscreteAction::Left) - 0.75).abs() < 1e-6);
         assert!((r(DiscreteAction::Right) - 0.75).abs() < 1e-6);
+    }
+
+    #[test]
+    fn the_motion_weight_scales_only_the_forward_and_turning_terms() {
+        let config = RewardConfig {
+            motion_weight: 0.25,
+            collision_penalty: 3.0,
+            ..RewardConfig::default()
+        };
+        let r = |a, collided| reward(RANGES, Action::Discrete(a), collided, &config);
+        // Ranges 1.75, then ± 0.25 for the motion, − 3 for a collision.
+        assert!((r(DiscreteAction::Forward, false) - 2.0).abs() < 1e-6);
+        assert!((r(DiscreteAction::Left, false) - 1.5).abs() < 1e-6);
+        assert!((r(DiscreteAction::Forward, true) + 1.0).abs() < 1e-6);
+        let gas = Action::Continuous(ContinuousAction {
+            turn: 0.5,
+            gas: 0.8,
+        });
+        let turning = RewardConfig {
+            continuous_turn_penalty: 1.0,
+            ..config.clone()
+        };
+        // 1.75 + 0.25 × (0.8 − 0.5).
+        assert!((reward(RANGES, gas, false, &turning) - 1.825).abs() < 1e-6);
+        let still = RewardConfig {
+            motion_weight: 0.0,
+            ..config
+        };
+        let r = |a| reward(RANGES, Action::Discrete(a), false, &still);
+        assert_eq!(
+            r(DiscreteAction::Left),
+            r(DiscreteAction::Forward),
+            "at 0 only the ranges and penalties count"
+        );
     }
 
     #[test]
