@@ -64,7 +64,7 @@ fn every_development_world_loads_and_holds_a_robot() {
         })
         .collect();
     names.sort();
-    assert_eq!(names, ["flat", "office"]);
+    assert_eq!(names, ["flat", "hall", "office", "workshop"]);
 }
 
 #[test]
