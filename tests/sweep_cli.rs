@@ -122,6 +122,7 @@ fn a_tiny_sweep_trains_evaluates_and_reports() {
         "evaluation.csv",
         "evaluations.csv",
         "improvement.csv",
+        "pooled.csv",
         "curves-reward_window.svg",
         "curves-reward_window.png",
         "curves-coverage.svg",
@@ -154,15 +155,36 @@ fn a_tiny_sweep_trains_evaluates_and_reports() {
     let improvement = std::fs::read_to_string(report.join("improvement.csv")).unwrap();
     assert_eq!(
         improvement.lines().count(),
-        1 + 4,
-        "n4 against n1 per world and ε"
+        1 + 4 + 2,
+        "n4 against n1 per world and ε, and per ε across the world not trained in"
     );
+    // `complex` is the one world not trained in: 2 ε × (2 configs + 3 baselines), each a
+    // multiple of wander's coverage there, wander's own 1 (every replica is divided by the
+    // replicas' mean, so their IQM sits at it to rounding, and forward covers less).
+    let pooled = std::fs::read_to_string(report.join("pooled.csv")).unwrap();
+    let rows: Vec<Vec<&str>> = pooled
+        .lines()
+        .skip(1)
+        .map(|r| r.split(',').collect())
+        .collect();
+    assert_eq!(rows.len(), 10, "{pooled}");
+    assert!(
+        rows.iter().all(|r| r[0] == "complex" && r[5] == "2"),
+        "{pooled}"
+    );
+    let relative = |policy: &str| -> f64 {
+        let row = rows.iter().find(|r| r[2] == policy).unwrap();
+        row[6].parse().unwrap()
+    };
+    assert!((relative("wander") - 1.0).abs() < 0.2, "{pooled}");
+    assert!(relative("forward") < relative("wander"), "{pooled}");
     let summary = std::fs::read_to_string(report.join("summary.md")).unwrap();
     for needle in [
         "## Protocol",
         "### `complex`, learnt policies at ε = 0.05",
         "wander (baseline)",
         "## Probability of improvement",
+        "### Across the worlds not trained in (`complex`): coverage as a multiple of `wander`'s",
         "2 of 2",
         "(curves-coverage.svg)",
     ] {

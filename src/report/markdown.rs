@@ -5,7 +5,7 @@ use std::fmt::Write as _;
 
 use super::curves::CurveMetric;
 use super::load::Sweep;
-use super::tables::{EvalRow, Improvement};
+use super::tables::{EvalRow, Improvement, Pooled, YARDSTICK};
 use crate::commands::train::format_duration;
 use crate::stats::{BOOTSTRAP_RESAMPLES, Estimate, REPORT_SEED};
 use crate::sweep::spec::CheckpointRule;
@@ -34,6 +34,7 @@ pub fn summary(
     figures: &[(CurveMetric, String)],
     rows: &[EvalRow],
     improvements: &[Improvement],
+    pooled: Option<&Pooled>,
 ) -> String {
     let spec = &sweep.spec;
     let protocol = &spec.evaluation;
@@ -221,6 +222,10 @@ pub fn summary(
         }
     }
 
+    if let Some(pooled) = pooled.filter(|p| !p.rows.is_empty()) {
+        pooled_section(&mut md, pooled, protocol.seeds.len());
+    }
+
     if !improvements.is_empty() {
         let _ = writeln!(
             md,
@@ -233,6 +238,28 @@ pub fn summary(
                 md,
                 "| {} | {} | {} | {} | {} and {} | {} |",
                 i.world,
+                i.epsilon,
+                i.x,
+                i.y,
+                i.runs.0,
+                i.runs.1,
+                interval(i.probability, 2)
+            );
+        }
+        let _ = writeln!(md);
+    }
+
+    if let Some(pooled) = pooled.filter(|p| !p.improvements.is_empty()) {
+        let _ = writeln!(
+            md,
+            "### Across the worlds not trained in ({})\n\nThe same, over every world and seed of the table across worlds: P(a run of X covers more \
+             than a run of Y on a world and seed), averaged over them.\n\n| ε | X | Y | runs | P(X > Y) |\n| --- | --- | --- | --- | --- |",
+            pooled.worlds.join(", ")
+        );
+        for i in &pooled.improvements {
+            let _ = writeln!(
+                md,
+                "| {} | {} | {} | {} and {} | {} |",
                 i.epsilon,
                 i.x,
                 i.y,
@@ -269,4 +296,46 @@ pub fn summary(
         let _ = writeln!(md);
     }
     md
+}
+
+/// The table across the worlds not trained in: coverage as a multiple of the yardstick's.
+fn pooled_section(md: &mut String, pooled: &Pooled, seeds: usize) {
+    let worlds = pooled
+        .worlds
+        .iter()
+        .map(|w| format!("`{w}`"))
+        .collect::<Vec<_>>()
+        .join(", ");
+    let _ = writeln!(
+        md,
+        "### Across the worlds not trained in ({worlds}): coverage as a multiple of `{YARDSTICK}`'s\n\n\
+         Each drive's coverage divided by `{YARDSTICK}`'s mean coverage in the same world (over its replicas and the \
+         same seeds), then pooled: the IQM over runs × ({} worlds × {seeds} seeds), with a 95 % stratified-bootstrap \
+         interval (runs resampled within each world and seed). 1 is `{YARDSTICK}`'s coverage; the issue's DQN target is \
+         1.5 in each unseen world.\n",
+        pooled.worlds.len()
+    );
+    let mut epsilons: Vec<f32> = pooled.rows.iter().map(|r| r.epsilon).collect();
+    epsilons.dedup();
+    for epsilon in epsilons {
+        let _ = writeln!(
+            md,
+            "| policy, learnt at ε = {epsilon} | runs × tasks | coverage ÷ `{YARDSTICK}`'s (IQM [95 % CI]) |\n| --- | --- | --- |"
+        );
+        for r in pooled.rows.iter().filter(|r| r.epsilon == epsilon) {
+            let name = if r.baseline {
+                format!("{} (baseline)", r.policy)
+            } else {
+                format!("**{}**", r.policy)
+            };
+            let _ = writeln!(
+                md,
+                "| {name} | {} × {} | {} |",
+                r.runs,
+                r.tasks,
+                interval(r.relative, 2)
+            );
+        }
+        let _ = writeln!(md);
+    }
 }

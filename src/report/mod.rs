@@ -5,7 +5,9 @@
 //! - `curves.csv`: the same numbers;
 //! - `evaluations.csv`: every evaluation drive, one per line;
 //! - `evaluation.csv`: the IQM table with its stratified-bootstrap intervals;
-//! - `improvement.csv`: the probability of improvement of each named pair;
+//! - `improvement.csv`: the probability of improvement of each named pair, per world and
+//!   across the worlds not trained in;
+//! - `pooled.csv`: coverage across the worlds not trained in, as a multiple of `wander`'s;
 //! - `summary.md`: all of it in words and tables, with the protocol and the provenance.
 
 pub mod charts;
@@ -123,9 +125,33 @@ pub fn write_report(dir: &Path, out: &Path) -> Result<Vec<String>, String> {
     save(&mut written, "evaluation.csv", &table_csv)?;
 
     let improvements = tables::improvements(&sweep);
+    let pooled = tables::pooled(&sweep);
+    let mut pooled_csv = String::from(
+        "worlds,epsilon,policy,baseline,runs,tasks,relative_iqm,relative_low,relative_high\n",
+    );
+    for (p, r) in pooled
+        .iter()
+        .flat_map(|p| p.rows.iter().map(move |r| (p, r)))
+    {
+        let _ = writeln!(
+            pooled_csv,
+            "{},{},{},{},{},{},{},{},{}",
+            p.worlds.join("+"),
+            r.epsilon,
+            r.policy,
+            r.baseline,
+            r.runs,
+            r.tasks,
+            r.relative.value,
+            r.relative.low,
+            r.relative.high
+        );
+    }
+    save(&mut written, "pooled.csv", &pooled_csv)?;
     let mut improvement_csv =
         String::from("world,epsilon,x,y,runs_x,runs_y,probability,low,high\n");
-    for i in &improvements {
+    let pooled_improvements = pooled.iter().flat_map(|p| &p.improvements);
+    for i in improvements.iter().chain(pooled_improvements) {
         let p = i.probability;
         let _ = writeln!(
             improvement_csv,
@@ -135,7 +161,7 @@ pub fn write_report(dir: &Path, out: &Path) -> Result<Vec<String>, String> {
     }
     save(&mut written, "improvement.csv", &improvement_csv)?;
 
-    let summary = markdown::summary(&sweep, &figures, &rows, &improvements);
+    let summary = markdown::summary(&sweep, &figures, &rows, &improvements, pooled.as_ref());
     save(&mut written, "summary.md", &summary)?;
     Ok(written)
 }

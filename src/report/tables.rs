@@ -1,8 +1,9 @@
 //! The final evaluation, aggregated: per world and ε, each config's and baseline's
 //! interquartile mean over runs × evaluation seeds with stratified-bootstrap 95 % intervals, and
-//! the probability of improvement between the sweep's named pairs.
+//! the probability of improvement between the sweep's named pairs; and across the worlds no
+//! config trains in, coverage as a multiple of [`YARDSTICK`]'s, pooled.
 
-use super::load::{Group, Sweep};
+use super::load::{Group, RunFiles, Sweep};
 use crate::evaluation::Evaluation;
 use crate::stats::{self, Estimate};
 
@@ -68,20 +69,30 @@ pub fn matrix(
     group
         .runs
         .iter()
-        .filter_map(|run| {
-            seeds
+        .filter_map(|run| run_scores(group, run, &world, epsilon, seeds, score))
+        .collect()
+}
+
+/// One run's `score` on each of `seeds` in the world labelled `world` at ε, if all are done.
+fn run_scores(
+    group: &Group,
+    run: &RunFiles,
+    world: &str,
+    epsilon: f32,
+    seeds: &[u64],
+    score: Score,
+) -> Option<Vec<f64>> {
+    seeds
+        .iter()
+        .map(|&seed| {
+            run.evaluations
                 .iter()
-                .map(|&seed| {
-                    run.evaluations
-                        .iter()
-                        .find(|e| {
-                            e.world == world
-                                && e.seed == seed
-                                && (group.baseline || e.exploration == Some(epsilon))
-                        })
-                        .map(score)
+                .find(|e| {
+                    e.world == world
+                        && e.seed == seed
+                        && (group.baseline || e.exploration == Some(epsilon))
                 })
-                .collect::<Option<Vec<f64>>>()
+                .map(score)
         })
         .collect()
 }
@@ -150,4 +161,278 @@ pub fn improvements(sweep: &Sweep) -> Vec<Improvement> {
         }
     }
     out
+}
+
+/// The baseline the table across worlds measures coverage against: the issue's targets are
+/// multiples of its coverage.
+pub const YARDSTICK: &str = "wander";
+
+/// One line of the table across worlds.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PooledRow {
+    /// ε of the learnt policies.
+    pub epsilon: f32,
+    /// The config's or baseline's name.
+    pub policy: String,
+    /// Whether it is a baseline.
+    pub baseline: bool,
+    /// Runs with every world and seed done.
+    pub runs: usize,
+    /// Worlds × evaluation seeds.
+    pub tasks: usize,
+    /// Coverage as a multiple of [`YARDSTICK`]'s mean coverage in the same world.
+    pub relative: Estimate,
+}
+
+/// Coverage across the worlds no config of the sweep trains in, as a multiple of
+/// [`YARDSTICK`]'s.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Pooled {
+    /// The worlds pooled, as labels.
+    pub worlds: Vec<String>,
+    /// Each policy's pooled IQM, ε by ε.
+    pub rows: Vec<PooledRow>,
+    /// The sweep's comparisons over every world and seed pooled (`world` lists the worlds).
+    pub improvements: Vec<Improvement>,
+}
+
+/// Every drive's coverage in the worlds the sweep's configs never train in, divided by
+/// [`YARDSTICK`]'s mean coverage in the same world (over its replicas and the same evaluation
+/// seeds), pooled into one runs × (worlds × seeds) matrix per policy and ε: the IQM of that
+/// matrix with a stratified-bootstrap interval, and the probability of improvement of each
+/// named pair over all its tasks. Normalising first is what lets worlds whose floors are
+/// covered to very different degrees be pooled (rliable's normalised scores, Agarwal et al.
+/// 2021); pooling is what narrows the intervals of one world's few drives. `None` where the
+/// sweep has no such world, or the yardstick has not driven in every one.
+pub fn pooled(sweep: &Sweep) -> Option<Pooled> {
+    let protocol = &sweep.spec.evaluation;
+    let trained: Vec<String> = (0..sweep.spec.configs.len())
+        .filter_map(|i| sweep.spec.run_config(i, 0).ok())
+        .map(|config| crate::sweep::layout::world_label(&config.world))
+        .collect();
+    let worlds: Vec<String> = protocol
+        .worlds
+        .iter()
+        .map(|w| crate::sweep::layout::world_label(w))
+        .filter(|label| !trained.contains(label))
+        .collect();
+    if worlds.is_empty() {
+        return None;
+    }
+    let yardstick = sweep
+        .groups
+        .iter()
+        .find(|g| g.baseline && g.name == YARDSTICK)?;
+    let means = worlds
+        .iter()
+        .map(|world| {
+            let scores: Vec<f64> = matrix(yardstick, world, 0.0, &protocol.seeds, COVERAGE)
+                .into_iter()
+                .flatten()
+                .collect();
+            (!scores.is_empty()).then(|| stats::mean(&scores))
+        })
+        .collect::<Option<Vec<f64>>>()?;
+    // A run's row: its coverage on every world and seed, each divided by the yardstick's mean
+    // in that world; only runs with every world and seed done.
+    let relative = |group: &Group, epsilon: f32| -> Vec<Vec<f64>> {
+        group
+            .runs
+            .iter()
+            .filter_map(|run| {
+                let mut row = Vec::new();
+                for (world, mean) in worlds.iter().zip(&means) {
+                    let scores = run_scores(group, run, world, epsilon, &protocol.seeds, COVERAGE)?;
+                    row.extend(scores.into_iter().map(|c| c / mean));
+                }
+                Some(row)
+            })
+            .collect()
+    };
+    let label = worlds.join(" + ");
+    let mut rows = Vec::new();
+    for &epsilon in &protocol.epsilons {
+        for group in &sweep.groups {
+            let scores = relative(group, epsilon);
+            if scores.is_empty() {
+                continue;
+            }
+            let mut rng = stats::rng_for(&format!("pooled|{label}|{epsilon}|{}", group.name));
+            rows.push(PooledRow {
+                epsilon,
+                policy: group.name.clone(),
+                baseline: group.baseline,
+                runs: scores.len(),
+                tasks: scores[0].len(),
+                relative: stats::iqm_stratified(&scores, &mut rng),
+            });
+        }
+    }
+    let group = |name: &str| sweep.groups.iter().find(|g| !g.baseline && g.name == name);
+    let mut improvements = Vec::new();
+    for [x, y] in &sweep.spec.comparisons {
+        let (Some(gx), Some(gy)) = (group(x), group(y)) else {
+            continue;
+        };
+        for &epsilon in &protocol.epsilons {
+            let (mx, my) = (relative(gx, epsilon), relative(gy, epsilon));
+            if mx.is_empty() || my.is_empty() {
+                continue;
+            }
+            improvements.push(Improvement {
+                world: label.clone(),
+                epsilon,
+                x: x.clone(),
+                y: y.clone(),
+                runs: (mx.len(), my.len()),
+                probability: stats::probability_of_improvement(
+                    &mx,
+                    &my,
+                    &mut stats::rng_for(&format!("pooled-improvement|{label}|{epsilon}|{x}|{y}")),
+                ),
+            });
+        }
+    }
+    Some(Pooled {
+        worlds,
+        rows,
+        improvements,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::sweep::spec::SweepSpec;
+
+    fn drive(world: &str, seed: u64, exploration: Option<f32>, coverage: f32) -> Evaluation {
+        Evaluation {
+            policy: if exploration.is_some() {
+                "learnt"
+            } else {
+                "wander"
+            }
+            .into(),
+            world: world.into(),
+            seed,
+            steps: 5000,
+            exploration,
+            learn: false,
+            coverage,
+            collisions: 0,
+            collisions_per_1k: 0.0,
+            turn_fraction: 0.0,
+            distance_m: 0.0,
+            reward_sum: 0.0,
+        }
+    }
+
+    /// A run (or replica) with `coverage[world][seed]` in simple, complex and lab, seeds 1
+    /// and 2, greedy (or, for a baseline, with no ε).
+    fn run(seed: u64, baseline: bool, coverage: [[f32; 2]; 3]) -> RunFiles {
+        let exploration = (!baseline).then_some(0.0);
+        let evaluations = ["simple", "complex", "lab"]
+            .iter()
+            .zip(coverage)
+            .flat_map(|(world, by_seed)| {
+                [1, 2]
+                    .into_iter()
+                    .zip(by_seed)
+                    .map(move |(s, c)| drive(world, s, exploration, c))
+            })
+            .collect();
+        RunFiles {
+            seed,
+            metrics: Vec::new(),
+            record: None,
+            choice: None,
+            evaluations,
+        }
+    }
+
+    fn sweep(groups: Vec<Group>) -> Sweep {
+        let spec: SweepSpec = serde_json::from_str(
+            r#"{"name": "t", "configs": [{"name": "a", "config": {"preset": "dqn-n1"}},
+                {"name": "b", "config": {"preset": "dqn-n1"}}], "seeds": [1, 2],
+                "checkpoint": {"rule": "final"},
+                "evaluation": {"worlds": ["simple", "complex", "lab"], "seeds": [1, 2],
+                               "epsilons": [0.0], "steps": 5000},
+                "baselines": ["wander"], "comparisons": [["a", "b"]]}"#,
+        )
+        .unwrap();
+        Sweep {
+            dir: "results/t".into(),
+            spec,
+            groups,
+        }
+    }
+
+    fn group(name: &str, baseline: bool, runs: Vec<RunFiles>) -> Group {
+        Group {
+            name: name.into(),
+            baseline,
+            runs,
+        }
+    }
+
+    /// By hand: `wander` covers 20 % of complex and 40 % of lab on every drive, so its means are
+    /// 20 and 40. Run 1 of `a` covers 1.5 times that everywhere, run 2 exactly that: eight
+    /// ratios, four of 1.5 and four of 1; the IQM drops two from each end and averages 1, 1,
+    /// 1.5, 1.5 = 1.25. `simple` is where the configs train, so its drives (100 %, which would
+    /// move every figure) are left out. Run 1 of `b` covers 1.25 times `wander` everywhere: on
+    /// each world and seed, a's 1.5 beats it and a's 1 does not, so P(a > b) is 0.5.
+    #[test]
+    fn coverage_across_untrained_worlds_is_pooled_as_a_multiple_of_wanders() {
+        let wander = [[50.0, 50.0], [20.0, 20.0], [40.0, 40.0]];
+        let sweep = sweep(vec![
+            group(
+                "a",
+                false,
+                vec![
+                    run(1, false, [[100.0, 100.0], [30.0, 30.0], [60.0, 60.0]]),
+                    run(2, false, [[100.0, 100.0], [20.0, 20.0], [40.0, 40.0]]),
+                ],
+            ),
+            group(
+                "b",
+                false,
+                vec![run(1, false, [[100.0, 100.0], [25.0, 25.0], [50.0, 50.0]])],
+            ),
+            group(
+                "wander",
+                true,
+                vec![run(1, true, wander), run(2, true, wander)],
+            ),
+        ]);
+        let pooled = pooled(&sweep).expect("complex and lab are not trained in");
+        assert_eq!(pooled.worlds, ["complex", "lab"]);
+        let row = |name: &str| pooled.rows.iter().find(|r| r.policy == name).unwrap();
+        assert_eq!((row("a").runs, row("a").tasks), (2, 4));
+        assert!(
+            (row("a").relative.value - 1.25).abs() < 1e-12,
+            "{:?}",
+            row("a")
+        );
+        assert!((row("b").relative.value - 1.25).abs() < 1e-12);
+        assert!((row("wander").relative.value - 1.0).abs() < 1e-12);
+        let a = row("a").relative;
+        assert!(
+            a.low <= 1.25 && 1.25 <= a.high && a.low >= 1.0 && a.high <= 1.5,
+            "{a:?}"
+        );
+        assert_eq!(pooled.improvements.len(), 1);
+        assert_eq!(pooled.improvements[0].probability.value, 0.5);
+        assert_eq!(pooled.improvements[0].world, "complex + lab");
+    }
+
+    /// Without `wander`'s drives in every untrained world there is nothing to divide by.
+    #[test]
+    fn no_table_across_worlds_without_the_yardstick() {
+        let sweep = sweep(vec![group(
+            "a",
+            false,
+            vec![run(1, false, [[1.0, 1.0], [2.0, 2.0], [3.0, 3.0]])],
+        )]);
+        assert_eq!(pooled(&sweep), None);
+    }
 }
