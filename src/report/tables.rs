@@ -196,6 +196,22 @@ pub struct Pooled {
     pub improvements: Vec<Improvement>,
 }
 
+/// The world each config trains in, as labels: from the settings pinned when the sweep started
+/// (`configs/NAME.json`), else from the sweep file's preset as it is now. `None` when a
+/// config's cannot be read, so that no training world is ever pooled as an unseen one.
+fn training_worlds(sweep: &Sweep) -> Option<Vec<String>> {
+    (0..sweep.spec.configs.len())
+        .map(|i| {
+            let name = &sweep.spec.configs[i].name;
+            let pinned = crate::sweep::pinned_configs::config_file(&sweep.dir, name);
+            let world = crate::sweep::layout::read_json::<serde_json::Value>(&pinned)
+                .and_then(|config| config["world"].as_str().map(str::to_string))
+                .or_else(|| sweep.spec.run_config(i, 0).ok().map(|c| c.world))?;
+            Some(crate::sweep::layout::world_label(&world))
+        })
+        .collect()
+}
+
 /// Every drive's coverage in the worlds the sweep's configs never train in, divided by
 /// [`YARDSTICK`]'s mean coverage in the same world (over its replicas and the same evaluation
 /// seeds), pooled into one runs × (worlds × seeds) matrix per policy and ε: the IQM of that
@@ -206,10 +222,7 @@ pub struct Pooled {
 /// sweep has no such world, or the yardstick has not driven in every one.
 pub fn pooled(sweep: &Sweep) -> Option<Pooled> {
     let protocol = &sweep.spec.evaluation;
-    let trained: Vec<String> = (0..sweep.spec.configs.len())
-        .filter_map(|i| sweep.spec.run_config(i, 0).ok())
-        .map(|config| crate::sweep::layout::world_label(&config.world))
-        .collect();
+    let trained = training_worlds(sweep)?;
     let worlds: Vec<String> = protocol
         .worlds
         .iter()
@@ -423,6 +436,38 @@ mod tests {
         assert_eq!(pooled.improvements.len(), 1);
         assert_eq!(pooled.improvements[0].probability.value, 0.5);
         assert_eq!(pooled.improvements[0].world, "complex + lab");
+    }
+
+    /// The training world is read from the settings the sweep pinned when it started: here
+    /// both configs were pinned training in `complex`, so only `lab` is pooled, whatever the
+    /// preset says today.
+    #[test]
+    fn the_pinned_training_world_is_left_out() {
+        let dir = std::env::temp_dir().join(format!("mdrl-pooled-{}", std::process::id()));
+        std::fs::create_dir_all(dir.join("configs")).unwrap();
+        for name in ["a", "b"] {
+            let file = dir.join("configs").join(format!("{name}.json"));
+            std::fs::write(file, r#"{"world": "complex"}"#).unwrap();
+        }
+        let wander = [[50.0, 50.0], [20.0, 20.0], [40.0, 40.0]];
+        let mut sweep = sweep(vec![
+            group(
+                "a",
+                false,
+                vec![run(1, false, [[1.0; 2], [1.0; 2], [60.0; 2]])],
+            ),
+            group("wander", true, vec![run(1, true, wander)]),
+        ]);
+        sweep.dir = dir.clone();
+        let pooled = pooled(&sweep).unwrap();
+        std::fs::remove_dir_all(&dir).unwrap();
+        assert_eq!(pooled.worlds, ["simple", "lab"]);
+        let a = pooled.rows.iter().find(|r| r.policy == "a").unwrap();
+        // simple: 1 / 50 twice; lab: 60 / 40 twice. IQM of 4 drops one from each end.
+        assert!(
+            (a.relative.value - (0.02 + 1.5) / 2.0).abs() < 1e-12,
+            "{a:?}"
+        );
     }
 
     /// Without `wander`'s drives in every untrained world there is nothing to divide by.
