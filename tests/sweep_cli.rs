@@ -133,6 +133,12 @@ fn a_tiny_sweep_trains_evaluates_and_reports() {
         );
     }
     let table = std::fs::read_to_string(report.join("evaluation.csv")).unwrap();
+    assert!(
+        table.lines().next().unwrap().ends_with(
+            ",distance_iqm,distance_low,distance_high,per_metre_iqm,per_metre_low,per_metre_high"
+        ),
+        "{table}"
+    );
     // 2 worlds × 2 ε × (2 configs + 3 baselines), each over 2 runs × 2 seeds.
     let rows: Vec<&str> = table.lines().skip(1).collect();
     assert_eq!(rows.len(), 20, "{table}");

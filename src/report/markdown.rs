@@ -200,7 +200,7 @@ pub fn summary(
             }
             let _ = writeln!(
                 md,
-                "### `{label}`, learnt policies at ε = {epsilon}\n\n| policy | runs × seeds | coverage, % (IQM [95 % CI]) | collisions per 1,000 steps | turning share |\n| --- | --- | --- | --- | --- |"
+                "### `{label}`, learnt policies at ε = {epsilon}\n\n| policy | runs × seeds | coverage, % (IQM [95 % CI]) | collisions per 1,000 steps | turning share | distance, m | coverage a metre, % |\n| --- | --- | --- | --- | --- | --- | --- |"
             );
             for r in these {
                 let name = if r.baseline {
@@ -210,12 +210,14 @@ pub fn summary(
                 };
                 let _ = writeln!(
                     md,
-                    "| {name} | {} × {} | {} | {} | {} |",
+                    "| {name} | {} × {} | {} | {} | {} | {} | {} |",
                     r.runs,
                     r.tasks,
                     interval(r.coverage, 1),
                     interval(r.collisions, 1),
-                    interval(r.turning, 2)
+                    interval(r.turning, 2),
+                    interval(r.distance, 0),
+                    interval(r.per_metre, 3)
                 );
             }
             let _ = writeln!(md);

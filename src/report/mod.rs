@@ -99,12 +99,12 @@ pub fn write_report(dir: &Path, out: &Path) -> Result<Vec<String>, String> {
 
     let rows = tables::eval_rows(&sweep);
     let mut table_csv = String::from(
-        "world,epsilon,policy,baseline,runs,seeds,coverage_iqm,coverage_low,coverage_high,collisions_iqm,collisions_low,collisions_high,turning_iqm,turning_low,turning_high\n",
+        "world,epsilon,policy,baseline,runs,seeds,coverage_iqm,coverage_low,coverage_high,collisions_iqm,collisions_low,collisions_high,turning_iqm,turning_low,turning_high,distance_iqm,distance_low,distance_high,per_metre_iqm,per_metre_low,per_metre_high\n",
     );
     for r in &rows {
         let _ = writeln!(
             table_csv,
-            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
+            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
             r.world,
             r.epsilon,
             r.policy,
@@ -119,7 +119,13 @@ pub fn write_report(dir: &Path, out: &Path) -> Result<Vec<String>, String> {
             r.collisions.high,
             r.turning.value,
             r.turning.low,
-            r.turning.high
+            r.turning.high,
+            r.distance.value,
+            r.distance.low,
+            r.distance.high,
+            r.per_metre.value,
+            r.per_metre.low,
+            r.per_metre.high
         );
     }
     save(&mut written, "evaluation.csv", &table_csv)?;

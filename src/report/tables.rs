@@ -16,6 +16,12 @@ pub const COVERAGE: Score = |e| f64::from(e.coverage);
 pub const COLLISIONS: Score = |e| f64::from(e.collisions_per_1k);
 /// Share of turning steps.
 pub const TURNING: Score = |e| f64::from(e.turn_fraction);
+/// Distance driven, metres.
+pub const DISTANCE: Score = |e| f64::from(e.distance_m);
+/// Coverage per metre driven, percent: what separates a policy that finds new floor from one
+/// that only drives further. A drive of under a metre counts as one metre, so turning in place
+/// scores its few cells rather than dividing by zero.
+pub const PER_METRE: Score = |e| f64::from(e.coverage) / f64::from(e.distance_m).max(1.0);
 
 /// One line of the evaluation table.
 #[derive(Debug, Clone, PartialEq)]
@@ -38,6 +44,10 @@ pub struct EvalRow {
     pub collisions: Estimate,
     /// Share of turning steps.
     pub turning: Estimate,
+    /// Distance driven, metres.
+    pub distance: Estimate,
+    /// Coverage per metre driven, percent.
+    pub per_metre: Estimate,
 }
 
 /// One probability of improvement.
@@ -122,6 +132,8 @@ pub fn eval_rows(sweep: &Sweep) -> Vec<EvalRow> {
                     coverage: stats::iqm_stratified(&coverage, &mut rng_of("coverage")),
                     collisions: stats::iqm_stratified(&of(COLLISIONS), &mut rng_of("collisions")),
                     turning: stats::iqm_stratified(&of(TURNING), &mut rng_of("turning")),
+                    distance: stats::iqm_stratified(&of(DISTANCE), &mut rng_of("distance")),
+                    per_metre: stats::iqm_stratified(&of(PER_METRE), &mut rng_of("per_metre")),
                 });
             }
         }
@@ -468,6 +480,19 @@ mod tests {
             (a.relative.value - (0.02 + 1.5) / 2.0).abs() < 1e-12,
             "{a:?}"
         );
+    }
+
+    /// Coverage a metre: 30 % over 150 m is 0.2 % a metre; a drive that turned in place (0.2 m)
+    /// counts as one metre, so its 3 % is 3 % a metre, not 15.
+    #[test]
+    fn coverage_a_metre_counts_a_short_drive_as_one_metre() {
+        let mut e = drive("complex", 1, Some(0.0), 30.0);
+        e.distance_m = 150.0;
+        assert!((PER_METRE(&e) - 0.2).abs() < 1e-12);
+        e.coverage = 3.0;
+        e.distance_m = 0.2;
+        assert!((PER_METRE(&e) - 3.0).abs() < 1e-6);
+        assert_eq!(DISTANCE(&e), f64::from(0.2f32));
     }
 
     /// Without `wander`'s drives in every untrained world there is nothing to divide by.
