@@ -20,6 +20,15 @@ fn interval(e: Estimate, decimals: usize) -> String {
     )
 }
 
+/// A table's policy cell: a learnt config in bold, a baseline marked as one.
+fn policy_name(policy: &str, baseline: bool) -> String {
+    if baseline {
+        format!("{policy} (baseline)")
+    } else {
+        format!("**{policy}**")
+    }
+}
+
 fn list<T: ToString>(items: &[T]) -> String {
     items
         .iter()
@@ -203,11 +212,7 @@ pub fn summary(
                 "### `{label}`, learnt policies at ε = {epsilon}\n\n| policy | runs × seeds | coverage, % (IQM [95 % CI]) | collisions per 1,000 steps | turning share | distance, m | coverage a metre, % |\n| --- | --- | --- | --- | --- | --- | --- |"
             );
             for r in these {
-                let name = if r.baseline {
-                    format!("{} (baseline)", r.policy)
-                } else {
-                    format!("**{}**", r.policy)
-                };
+                let name = policy_name(&r.policy, r.baseline);
                 let _ = writeln!(
                     md,
                     "| {name} | {} × {} | {} | {} | {} | {} | {} |",
@@ -325,11 +330,7 @@ fn pooled_section(md: &mut String, pooled: &Pooled, seeds: usize) {
             "| policy, learnt at ε = {epsilon} | runs × tasks | coverage ÷ `{YARDSTICK}`'s (IQM [95 % CI]) |\n| --- | --- | --- |"
         );
         for r in pooled.rows.iter().filter(|r| r.epsilon == epsilon) {
-            let name = if r.baseline {
-                format!("{} (baseline)", r.policy)
-            } else {
-                format!("**{}**", r.policy)
-            };
+            let name = policy_name(&r.policy, r.baseline);
             let _ = writeln!(
                 md,
                 "| {name} | {} × {} | {} |",

@@ -67,6 +67,29 @@ pub struct Improvement {
     pub probability: Estimate,
 }
 
+/// P(x > y) over the tasks of score matrices `mx` and `my` (`None` where either is empty), its interval
+/// resampled from the stream named `key`.
+fn improvement(
+    world: String,
+    epsilon: f32,
+    [x, y]: [&String; 2],
+    mx: &[Vec<f64>],
+    my: &[Vec<f64>],
+    key: &str,
+) -> Option<Improvement> {
+    if mx.is_empty() || my.is_empty() {
+        return None;
+    }
+    Some(Improvement {
+        world,
+        epsilon,
+        x: x.clone(),
+        y: y.clone(),
+        runs: (mx.len(), my.len()),
+        probability: stats::probability_of_improvement(mx, my, &mut stats::rng_for(key)),
+    })
+}
+
 /// The runs × seeds matrix of `score` for one world and ε: only runs with every seed done.
 pub fn matrix(
     group: &Group,
@@ -154,21 +177,9 @@ pub fn improvements(sweep: &Sweep) -> Vec<Improvement> {
             for &epsilon in &protocol.epsilons {
                 let mx = matrix(gx, world, epsilon, &protocol.seeds, COVERAGE);
                 let my = matrix(gy, world, epsilon, &protocol.seeds, COVERAGE);
-                if mx.is_empty() || my.is_empty() {
-                    continue;
-                }
-                out.push(Improvement {
-                    world: crate::sweep::layout::world_label(world),
-                    epsilon,
-                    x: x.clone(),
-                    y: y.clone(),
-                    runs: (mx.len(), my.len()),
-                    probability: stats::probability_of_improvement(
-                        &mx,
-                        &my,
-                        &mut stats::rng_for(&format!("improvement|{world}|{epsilon}|{x}|{y}")),
-                    ),
-                });
+                let key = format!("improvement|{world}|{epsilon}|{x}|{y}");
+                let label = crate::sweep::layout::world_label(world);
+                out.extend(improvement(label, epsilon, [x, y], &mx, &my, &key));
             }
         }
     }
@@ -301,21 +312,8 @@ pub fn pooled(sweep: &Sweep) -> Option<Pooled> {
         };
         for &epsilon in &protocol.epsilons {
             let (mx, my) = (relative(gx, epsilon), relative(gy, epsilon));
-            if mx.is_empty() || my.is_empty() {
-                continue;
-            }
-            improvements.push(Improvement {
-                world: label.clone(),
-                epsilon,
-                x: x.clone(),
-                y: y.clone(),
-                runs: (mx.len(), my.len()),
-                probability: stats::probability_of_improvement(
-                    &mx,
-                    &my,
-                    &mut stats::rng_for(&format!("pooled-improvement|{label}|{epsilon}|{x}|{y}")),
-                ),
-            });
+            let key = format!("pooled-improvement|{label}|{epsilon}|{x}|{y}");
+            improvements.extend(improvement(label.clone(), epsilon, [x, y], &mx, &my, &key));
         }
     }
     Some(Pooled {
