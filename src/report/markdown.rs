@@ -20,6 +20,19 @@ fn interval(e: Estimate, decimals: usize) -> String {
     )
 }
 
+/// A comparison's cells from ε on: ε, X, Y, their runs and P(X > Y) with its interval.
+fn comparison_cells(i: &Improvement) -> String {
+    format!(
+        "{} | {} | {} | {} and {} | {}",
+        i.epsilon,
+        i.x,
+        i.y,
+        i.runs.0,
+        i.runs.1,
+        interval(i.probability, 2)
+    )
+}
+
 /// A table's policy cell: a learnt config in bold, a baseline marked as one.
 fn policy_name(policy: &str, baseline: bool) -> String {
     if baseline {
@@ -241,17 +254,7 @@ pub fn summary(
              difference these runs can tell.\n\n| world | ε | X | Y | runs | P(X > Y) |\n| --- | --- | --- | --- | --- | --- |"
         );
         for i in improvements {
-            let _ = writeln!(
-                md,
-                "| {} | {} | {} | {} | {} and {} | {} |",
-                i.world,
-                i.epsilon,
-                i.x,
-                i.y,
-                i.runs.0,
-                i.runs.1,
-                interval(i.probability, 2)
-            );
+            let _ = writeln!(md, "| {} | {} |", i.world, comparison_cells(i));
         }
         let _ = writeln!(md);
     }
@@ -264,16 +267,7 @@ pub fn summary(
             pooled.worlds.join(", ")
         );
         for i in &pooled.improvements {
-            let _ = writeln!(
-                md,
-                "| {} | {} | {} | {} and {} | {} |",
-                i.epsilon,
-                i.x,
-                i.y,
-                i.runs.0,
-                i.runs.1,
-                interval(i.probability, 2)
-            );
+            let _ = writeln!(md, "| {} |", comparison_cells(i));
         }
         let _ = writeln!(md);
     }
