@@ -226,11 +226,12 @@ fn training_worlds(sweep: &Sweep) -> Option<Vec<String>> {
     (0..sweep.spec.configs.len())
         .map(|i| {
             let name = &sweep.spec.configs[i].name;
-            let pinned = crate::sweep::pinned_configs::config_file(&sweep.dir, name);
-            let world = crate::sweep::layout::read_json::<serde_json::Value>(&pinned)
-                .and_then(|config| config["world"].as_str().map(str::to_string))
-                .or_else(|| sweep.spec.run_config(i, 0).ok().map(|c| c.world))?;
-            Some(crate::sweep::layout::world_label(&world))
+            let config = match crate::sweep::pinned_configs::pinned(&sweep.dir, name) {
+                Ok(Some(config)) => config,
+                Ok(None) => sweep.spec.run_config(i, 0).ok()?,
+                Err(_) => return None,
+            };
+            Some(crate::sweep::layout::world_label(&config.world))
         })
         .collect()
 }
@@ -262,6 +263,7 @@ pub fn pooled(sweep: &Sweep) -> Option<Pooled> {
     let means = worlds
         .iter()
         .map(|world| {
+            // A baseline's drives have no ε of their own: any ε reads the same ones.
             let scores: Vec<f64> = matrix(yardstick, world, 0.0, &protocol.seeds, COVERAGE)
                 .into_iter()
                 .flatten()
@@ -285,35 +287,43 @@ pub fn pooled(sweep: &Sweep) -> Option<Pooled> {
             })
             .collect()
     };
+    // Each policy's matrix at each ε, built once for its row and for every comparison.
+    let matrices: Vec<(f32, &Group, Vec<Vec<f64>>)> = protocol
+        .epsilons
+        .iter()
+        .flat_map(|&epsilon| sweep.groups.iter().map(move |g| (epsilon, g)))
+        .map(|(epsilon, group)| (epsilon, group, relative(group, epsilon)))
+        .filter(|(_, _, scores)| !scores.is_empty())
+        .collect();
     let label = worlds.join(" + ");
-    let mut rows = Vec::new();
-    for &epsilon in &protocol.epsilons {
-        for group in &sweep.groups {
-            let scores = relative(group, epsilon);
-            if scores.is_empty() {
-                continue;
-            }
+    let rows = matrices
+        .iter()
+        .map(|(epsilon, group, scores)| {
             let mut rng = stats::rng_for(&format!("pooled|{label}|{epsilon}|{}", group.name));
-            rows.push(PooledRow {
-                epsilon,
+            PooledRow {
+                epsilon: *epsilon,
                 policy: group.name.clone(),
                 baseline: group.baseline,
                 runs: scores.len(),
                 tasks: scores[0].len(),
-                relative: stats::iqm_stratified(&scores, &mut rng),
-            });
-        }
-    }
-    let group = |name: &str| sweep.groups.iter().find(|g| !g.baseline && g.name == name);
+                relative: stats::iqm_stratified(scores, &mut rng),
+            }
+        })
+        .collect();
+    let learnt = |name: &str, epsilon: f32| {
+        matrices
+            .iter()
+            .find(|(e, g, _)| *e == epsilon && !g.baseline && g.name == name)
+            .map(|(_, _, scores)| scores.as_slice())
+    };
     let mut improvements = Vec::new();
     for [x, y] in &sweep.spec.comparisons {
-        let (Some(gx), Some(gy)) = (group(x), group(y)) else {
-            continue;
-        };
         for &epsilon in &protocol.epsilons {
-            let (mx, my) = (relative(gx, epsilon), relative(gy, epsilon));
+            let (Some(mx), Some(my)) = (learnt(x, epsilon), learnt(y, epsilon)) else {
+                continue;
+            };
             let key = format!("pooled-improvement|{label}|{epsilon}|{x}|{y}");
-            improvements.extend(improvement(label.clone(), epsilon, [x, y], &mx, &my, &key));
+            improvements.extend(improvement(label.clone(), epsilon, [x, y], mx, my, &key));
         }
     }
     Some(Pooled {

@@ -16,6 +16,12 @@ pub fn config_file(sweep: &Path, name: &str) -> PathBuf {
     sweep.join("configs").join(format!("{name}.json"))
 }
 
+/// Config `name`'s settings as pinned in `sweep`, if they were: what `mdrl report` reads a
+/// config's training world from without pinning anything itself.
+pub fn pinned(sweep: &Path, name: &str) -> Result<Option<RunConfig>, String> {
+    read(&config_file(sweep, name))
+}
+
 /// Each config's settings (seed 0; a run sets its own): read from `DIR/configs/` where they
 /// were pinned, else pinned now. A sweep that started before this existed pins what its first
 /// run with a `config.json` trained with, so its later runs match its earlier ones; a config
