@@ -83,6 +83,17 @@ pub struct DqnConfig {
     /// action has to learn three times over. Off in every preset; off leaves the network the
     /// paper's.
     pub dueling: bool,
+    /// Weight of the visit-band prediction loss (our extension; docs/DECISIONS.md, "Predicting
+    /// the visit band"), 0 for none, as in every preset. Above 0 the network grows a second
+    /// head on its FC 256 features that predicts, for each action, the visit band
+    /// (`fusion.visit_rows`) of the frame that action leads to, and each update adds this
+    /// weight times that prediction's mean squared error for the action taken to the TD loss.
+    /// The band is in the input already, but Q is free to ignore it, and the trained weights
+    /// did (a blinded band left their coverage as it was); a head that must predict where new
+    /// floor lies after each action makes the shared features carry it (the auxiliary tasks of
+    /// Jaderberg et al. 2017, UNREAL). Needs `fusion.visit_rows` above 0.
+    #[cfg_attr(feature = "openapi", schema(minimum = 0.0))]
+    pub band_prediction_weight: f32,
 }
 
 /// The most steps a multi-step return may take (`dqn.n_step`): Rainbow uses 3, and by 10
@@ -105,6 +116,7 @@ impl Default for DqnConfig {
             n_step: 1,
             mirror: false,
             dueling: false,
+            band_prediction_weight: 0.0,
         }
     }
 }
@@ -138,7 +150,21 @@ impl DqnConfig {
                 ),
             ));
         }
+        if !(self.band_prediction_weight.is_finite() && self.band_prediction_weight >= 0.0) {
+            return Err(ConfigError::new(
+                "band_prediction_weight",
+                format!(
+                    "must be 0 (no band prediction) or a positive weight, got {}",
+                    self.band_prediction_weight
+                ),
+            ));
+        }
         Ok(())
+    }
+
+    /// Whether the network carries the band-prediction head (`band_prediction_weight` above 0).
+    pub fn predicts_band(&self) -> bool {
+        self.band_prediction_weight > 0.0
     }
 
     /// ε at `step` (linear annealing, then constant).
@@ -190,6 +216,36 @@ pub(crate) fn unit_interval(field: &str, value: f32) -> Result<(), ConfigError> 
     }
 }
 
+/// What one update's losses were.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DqnLosses {
+    /// The TD loss (Algorithm 1, line 39).
+    pub td: f32,
+    /// The band head's mean squared error, before its weight; `None` without the head.
+    pub band: Option<f32>,
+}
+
+/// The band the head predicted for each row's taken action: `[batch, actions, 80]` and
+/// `[batch, 1]` action indices to `[batch, 80]`.
+fn taken_band(band: Tensor<3>, taken: Tensor<2, Int>) -> Tensor<2> {
+    let [batch, _, columns] = band.dims();
+    let index = taken
+        .reshape([batch, 1, 1])
+        .repeat_dim(2, columns)
+        .autodiff();
+    band.gather(1, index).reshape([batch, columns])
+}
+
+/// The visit band of each state's newest frame, `[batch, n, 60, 80]` to `[batch, 80]`: its top
+/// row, which [`mdrl_core::visit_band`] writes (every band row holds the same values).
+fn next_band(next_states: Tensor<4>) -> Tensor<2> {
+    let [batch, _, _, columns] = next_states.dims();
+    next_states
+        .narrow(1, 0, 1)
+        .narrow(2, 0, 1)
+        .reshape([batch, columns])
+}
+
 /// The DQN agent: online and target networks and the online network's optimiser.
 pub struct DqnAgent {
     config: DqnConfig,
@@ -219,6 +275,7 @@ impl DqnAgent {
         let online = seeded_init(
             DqnNetConfig::new(stack_frames)
                 .with_dueling(config.dueling)
+                .with_band_head(config.predicts_band())
                 .init(&train_device),
             init_rng,
         );
@@ -251,10 +308,10 @@ impl DqnAgent {
         (explore(q, epsilon, rng), q)
     }
 
-    /// One gradient step on `batch` (Algorithm 1, lines 38 to 40); returns the TD loss. On flex
+    /// One gradient step on `batch` (Algorithm 1, lines 38 to 40); returns its losses. On flex
     /// the batch's two halves take their gradients at once, one per core, and the step applies
     /// their sum ([`crate::data_parallel`]).
-    pub fn learn(&mut self, batch: &mut Batch) -> f32 {
+    pub fn learn(&mut self, batch: &mut Batch) -> DqnLosses {
         let size = batch.size;
         let (states, next_states) =
             batch.take_states(self.stack_frames, &self.device, &self.device);
@@ -274,6 +331,9 @@ impl DqnAgent {
             )
         });
 
+        // The band head's targets come from s′ as the batch has it; the TD target's pass takes
+        // `next_states` itself.
+        let next_states_for_band = next_states.clone();
         let parts = self.halves.parts(size);
         let split = parts.len() > 1;
         let (online, target, config) = (&self.online, &self.target, &self.config);
@@ -307,9 +367,10 @@ impl DqnAgent {
                 None => next_q.mul_scalar(config.gamma),
             };
             let targets = (part(&rewards) + discounted).autodiff();
-            let taken = actions.clone().narrow(0, rows.start, rows.len()).autodiff();
-            let q_taken = online.forward(states).gather(1, taken); // [part, 1]
-            let loss = match config.loss {
+            let taken = actions.clone().narrow(0, rows.start, rows.len());
+            let (q, band) = online.forward_with_band(states);
+            let q_taken = q.gather(1, taken.clone().autodiff()); // [part, 1]
+            let td_loss = match config.loss {
                 TdLoss::Mse => MseLoss::new().forward(q_taken, targets, Reduction::Mean),
                 TdLoss::Huber => {
                     HuberLossConfig::new(1.0)
@@ -317,15 +378,45 @@ impl DqnAgent {
                         .forward(q_taken, targets, Reduction::Mean)
                 }
             };
+            // The band head's error on the band the taken action led to (the newest frame of
+            // s′; with multi-step returns, the band m steps on).
+            let band_loss = band.map(|band| {
+                MseLoss::new().forward(
+                    taken_band(band, taken),
+                    next_band(
+                        next_states_for_band
+                            .clone()
+                            .narrow(0, rows.start, rows.len()),
+                    )
+                    .autodiff(),
+                    Reduction::Mean,
+                )
+            });
             let weight = rows.len() as f32 / size as f32;
-            let value = loss.clone().into_scalar::<f32>();
+            let td_value = td_loss.clone().into_scalar::<f32>();
+            let (loss, band_value) = match band_loss {
+                Some(band_loss) => {
+                    let band_value = band_loss.clone().into_scalar::<f32>();
+                    (
+                        td_loss + band_loss.mul_scalar(config.band_prediction_weight),
+                        Some(band_value),
+                    )
+                }
+                None => (td_loss, None),
+            };
             (
                 weight,
-                value,
+                (td_value, band_value),
                 GradientsParams::from_grads(loss.backward(), &online),
             )
         });
-        let loss_value = losses.iter().map(|(weight, value, _)| weight * value).sum();
+        let td = losses.iter().map(|(weight, (td, _), _)| weight * td).sum();
+        let band = self.config.predicts_band().then(|| {
+            losses
+                .iter()
+                .map(|(weight, (_, band), _)| weight * band.unwrap_or(0.0))
+                .sum()
+        });
         let mut grads = crate::data_parallel::weighted_sum(
             &self.online,
             losses
@@ -343,7 +434,7 @@ impl DqnAgent {
             .step(self.config.learning_rate, online, grads);
         let target = std::mem::replace(&mut self.target, self.online.valid());
         self.target = soft_update(target, &self.online.valid(), self.config.tau);
-        loss_value
+        DqnLosses { td, band }
     }
 
     /// Runs the updates in one pass over the whole batch (`false`) or as two halves at once
@@ -385,6 +476,7 @@ impl DqnAgent {
     pub fn blank_network(&self, device: &Device) -> DqnNet {
         DqnNetConfig::new(self.stack_frames)
             .with_dueling(self.config.dueling)
+            .with_band_head(self.config.predicts_band())
             .init(device)
     }
 }

@@ -40,7 +40,7 @@ pub mod weights;
 pub use burn::prelude::Device;
 pub use checkpoint::CheckpointError;
 pub use ddpg::{DdpgAgent, DdpgConfig};
-pub use dqn::{DqnAgent, DqnConfig, TdLoss};
+pub use dqn::{DqnAgent, DqnConfig, DqnLosses, TdLoss};
 #[cfg(feature = "fs")]
 pub use job::{Job, JobError};
 pub use metrics::{MetricRecord, names as metric_names};

@@ -30,9 +30,12 @@ pub mod names {
     pub const TD_LOSS: &str = "losses/td_loss";
     /// Mean actor loss of the window's updates (DDPG only).
     pub const ACTOR_LOSS: &str = "losses/actor_loss";
+    /// Mean band-prediction loss of the window's updates, before its weight (a DQN with
+    /// `dqn.band_prediction_weight` above 0 only; a record leaves it out otherwise).
+    pub const BAND_LOSS: &str = "losses/band_loss";
 
     /// Every name, in the order of a record's fields (the columns of a CSV export).
-    pub const ALL: [&str; 12] = [
+    pub const ALL: [&str; 13] = [
         STEP,
         REWARD,
         REWARD_MEAN,
@@ -45,6 +48,7 @@ pub mod names {
         EPSILON,
         TD_LOSS,
         ACTOR_LOSS,
+        BAND_LOSS,
     ];
 }
 
@@ -87,6 +91,14 @@ pub struct MetricRecord {
     /// See [`names::ACTOR_LOSS`]; absent for DQN and before learning starts.
     #[serde(rename = "losses/actor_loss")]
     pub actor_loss: Option<f32>,
+    /// See [`names::BAND_LOSS`]; left out of the record where absent, so the records of runs
+    /// without the band head read as they always have.
+    #[serde(
+        rename = "losses/band_loss",
+        default,
+        skip_serializing_if = "Option::is_none"
+    )]
+    pub band_loss: Option<f32>,
 }
 
 /// Sums over the current window and over the whole run, from which records are made.
@@ -100,6 +112,11 @@ pub struct MetricAccumulator {
     td_losses: u64,
     actor_loss_sum: f64,
     actor_losses: u64,
+    // Absent from the checkpoints of runs saved before the band head existed.
+    #[serde(default)]
+    band_loss_sum: f64,
+    #[serde(default)]
+    band_losses: u64,
     total_reward: f64,
     total_steps: u64,
     window_started_s: Option<f64>,
@@ -118,6 +135,8 @@ pub struct StepSample {
     pub td_loss: Option<f32>,
     /// The actor loss of its update, if any.
     pub actor_loss: Option<f32>,
+    /// The band-prediction loss of its update, if the network has the band head.
+    pub band_loss: Option<f32>,
 }
 
 /// Run-wide values read from the body and the agent when a record is made.
@@ -151,6 +170,10 @@ impl MetricAccumulator {
             self.actor_loss_sum += f64::from(loss);
             self.actor_losses += 1;
         }
+        if let Some(loss) = sample.band_loss {
+            self.band_loss_sum += f64::from(loss);
+            self.band_losses += 1;
+        }
         self.total_reward += f64::from(sample.reward);
         self.total_steps += 1;
     }
@@ -182,6 +205,7 @@ impl MetricAccumulator {
             epsilon: snapshot.epsilon,
             td_loss: mean(self.td_loss_sum, self.td_losses),
             actor_loss: mean(self.actor_loss_sum, self.actor_losses),
+            band_loss: mean(self.band_loss_sum, self.band_losses),
         };
         let (total_reward, total_steps) = (self.total_reward, self.total_steps);
         *self = Self {
@@ -208,6 +232,7 @@ mod tests {
                 turned: i % 2 == 0,
                 td_loss: (i >= 5).then_some(2.0),
                 actor_loss: None,
+                band_loss: (i >= 8).then_some(0.5 * i as f32),
             };
             acc.add(sample, i as f64 * 0.5);
         }
@@ -226,6 +251,7 @@ mod tests {
         assert_eq!(record.coverage, 25.0);
         assert_eq!(record.td_loss, Some(2.0));
         assert_eq!(record.actor_loss, None);
+        assert_eq!(record.band_loss, Some(4.25), "the mean of 4.0 and 4.5");
         assert_eq!(record.sps, 2.0, "10 steps in 5 s");
         // The running mean carries over; the window starts afresh.
         acc.add(
@@ -235,6 +261,7 @@ mod tests {
                 turned: false,
                 td_loss: None,
                 actor_loss: None,
+                band_loss: None,
             },
             6.0,
         );
@@ -245,6 +272,7 @@ mod tests {
         });
         assert_eq!(next.reward_window, 0.0);
         assert_eq!(next.reward_mean, 5.0, "55 over 11 steps");
+        assert_eq!(next.band_loss, None, "the window's sums start afresh");
     }
 
     #[test]
@@ -257,6 +285,7 @@ mod tests {
                 turned: false,
                 td_loss: None,
                 actor_loss: None,
+                band_loss: None,
             },
             0.0,
         );
@@ -274,9 +303,14 @@ mod tests {
             .keys()
             .map(String::as_str)
             .collect();
-        assert_eq!(keys.len(), names::ALL.len(), "{json}");
+        // The band loss is left out where there is none; every other name is there.
+        assert_eq!(keys.len(), names::ALL.len() - 1, "{json}");
         for name in names::ALL {
-            assert!(json.get(name).is_some(), "missing {name} in {json}");
+            assert_eq!(
+                json.get(name).is_some(),
+                name != names::BAND_LOSS,
+                "{name} in {json}"
+            );
         }
     }
 }

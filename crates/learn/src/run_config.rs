@@ -504,6 +504,15 @@ impl RunConfig {
                  band a pressed bumper writes as 0, which without them the camera can write too",
             ));
         }
+        if self.algorithm == Algorithm::Dqn
+            && self.dqn.predicts_band()
+            && self.fusion.visit_rows == 0
+        {
+            return Err(ConfigError::new(
+                "dqn.band_prediction_weight",
+                "predicts the visit band, so it needs fusion.visit_rows above 0 (or 0 here)",
+            ));
+        }
         self.fusion.validate().map_err(|e| e.within("fusion"))
     }
 
@@ -806,6 +815,28 @@ mod tests {
             "ddpg.gamma"
         );
         assert!(RunConfig::from_json(r#"{"dqn": {"gamma": 0.999}}"#).is_ok());
+        // The band head predicts the visit band, so it needs one, and a weight that is a weight.
+        assert_eq!(
+            field(r#"{"dqn": {"band_prediction_weight": 1.0}}"#),
+            "dqn.band_prediction_weight"
+        );
+        for bad in ["-1.0", "-0.001"] {
+            assert_eq!(
+                field(&format!(
+                    r#"{{"preset": "explore-dqn-novelty-led-n1", "dqn": {{"band_prediction_weight": {bad}}}}}"#
+                )),
+                "dqn.band_prediction_weight",
+                "{bad}"
+            );
+        }
+        assert!(
+            RunConfig::from_json(
+                r#"{"preset": "explore-dqn-novelty-led-n1", "dqn": {"band_prediction_weight": 1.0}}"#
+            )
+            .unwrap()
+            .dqn
+            .predicts_band()
+        );
         // Multi-step returns take 1 to 10 steps.
         assert_eq!(field(r#"{"dqn": {"n_step": 0}}"#), "dqn.n_step");
         assert_eq!(field(r#"{"dqn": {"n_step": 11}}"#), "dqn.n_step");

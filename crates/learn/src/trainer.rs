@@ -403,7 +403,7 @@ impl<B: Body> Trainer<B> {
             f64::from(((pose.x - before.x).powi(2) + (pose.y - before.y).powi(2)).sqrt());
 
         // Long-term memory: learn from a sampled batch (lines 38 to 40, or 53 to 58).
-        let (mut td_loss, mut actor_loss) = (None, None);
+        let (mut td_loss, mut actor_loss, mut band_loss) = (None, None, None);
         if self.learning
             && self.step >= self.config.learning_starts
             && self.step.is_multiple_of(self.config.train_every)
@@ -431,7 +431,10 @@ impl<B: Body> Trainer<B> {
                     .mark_forward_closed(self.config.memory.stack_frames, &self.config.fusion);
             }
             match &mut self.agent {
-                Agent::Dqn(agent) => td_loss = Some(agent.learn(&mut self.batch)),
+                Agent::Dqn(agent) => {
+                    let losses = agent.learn(&mut self.batch);
+                    (td_loss, band_loss) = (Some(losses.td), losses.band);
+                }
                 Agent::Ddpg(agent) => {
                     let (critic, actor) = agent.learn(&mut self.batch);
                     (td_loss, actor_loss) = (Some(critic), Some(actor));
@@ -446,6 +449,7 @@ impl<B: Body> Trainer<B> {
                 turned: action.is_turning(),
                 td_loss,
                 actor_loss,
+                band_loss,
             },
             now_s,
         );

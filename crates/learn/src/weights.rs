@@ -236,6 +236,12 @@ impl Policy {
             Algorithm::Dqn => PolicyNet::Dqn(load_module(
                 DqnNetConfig::new(n)
                     .with_dueling(header.training.as_ref().is_some_and(|t| t.dqn.dueling))
+                    .with_band_head(
+                        header
+                            .training
+                            .as_ref()
+                            .is_some_and(|t| t.dqn.predicts_band()),
+                    )
                     .init(device),
                 container.get("policy")?,
                 "policy",

@@ -119,7 +119,7 @@ fn a_dqn_update_moves_q_toward_its_target() {
     let before = error(&q_taken(&agent));
     let mut first_loss = None;
     for _ in 0..5 {
-        let loss = agent.learn(&mut batch.clone());
+        let loss = agent.learn(&mut batch.clone()).td;
         first_loss.get_or_insert(loss);
     }
     let after = error(&q_taken(&agent));
@@ -273,10 +273,91 @@ fn double_dqn_values_the_online_networks_choice_with_the_target_network() {
             (mine - other).abs() > 1e-4,
             "the test batch tells them apart"
         );
-        let reported = agent.learn(&mut batch.clone());
+        let reported = agent.learn(&mut batch.clone()).td;
         assert!(
             (reported - mine).abs() < 1e-3 * mine.max(1.0),
             "double = {double}: loss {reported}, expected {mine} (the other target gives {other})"
         );
     }
+}
+
+/// The band head (`dqn.band_prediction_weight`): its loss is the mean squared error between
+/// the band it predicts for each transition's taken action and the top row of s′'s newest
+/// frame, and updates bring that error down.
+#[test]
+fn the_band_loss_is_the_taken_actions_error_on_the_next_band_and_falls() {
+    let device = cpu_device();
+    let n = 2;
+    let config = DqnConfig {
+        batch_size: 4,
+        band_prediction_weight: 1.0,
+        ..DqnConfig::default()
+    };
+    let mut agent = DqnAgent::new(config, n, &device, &mut Rng::new(3));
+    let (states, next_states): (Vec<f32>, Vec<f32>) = {
+        let mut rng = Rng::new(8);
+        let mut draw = || -> Vec<f32> { (0..4 * n * FRAME_LEN).map(|_| rng.next_f32()).collect() };
+        (draw(), draw())
+    };
+    let actions = [0usize, 2, 1, 2];
+    let batch = Batch {
+        states: states.clone(),
+        next_states: next_states.clone(),
+        actions: actions.iter().map(|&a| [a as f32, 0.0]).collect(),
+        rewards: vec![0.0; 4],
+        size: 4,
+        discounts: Vec::new(),
+        next_forward_closed: Vec::new(),
+        forward_closed: Vec::new(),
+    };
+    // By hand: the head's 80 outputs for the taken action against s′'s first row.
+    let band_error = |agent: &DqnAgent| -> f32 {
+        let input =
+            Tensor::<4>::from_data(TensorData::new(states.clone(), [4, n, 60, 80]), &device);
+        let (_, band) = agent.online().valid().forward_with_band(input);
+        let band: Vec<f32> = band
+            .expect("a band head")
+            .into_data()
+            .try_into_vec()
+            .unwrap();
+        let mut sum = 0.0;
+        for (b, &a) in actions.iter().enumerate() {
+            let target = &next_states[b * n * FRAME_LEN..b * n * FRAME_LEN + 80];
+            let predicted = &band[(b * 3 + a) * 80..(b * 3 + a + 1) * 80];
+            sum += predicted
+                .iter()
+                .zip(target)
+                .map(|(p, t)| (p - t).powi(2))
+                .sum::<f32>();
+        }
+        sum / (4.0 * 80.0)
+    };
+    let before = band_error(&agent);
+    let first = agent.learn(&mut batch.clone());
+    let band = first.band.expect("the head's loss is reported");
+    assert!(
+        (band - before).abs() < 1e-4 * before.max(1.0),
+        "the band loss {band} is the taken actions' mean squared error {before}"
+    );
+    for _ in 0..20 {
+        agent.learn(&mut batch.clone());
+    }
+    let after = band_error(&agent);
+    assert!(
+        after < 0.5 * before,
+        "the band error must fall: {before} → {after}"
+    );
+
+    // Without the weight there is no head and no band loss.
+    let mut plain = DqnAgent::new(
+        DqnConfig {
+            batch_size: 4,
+            ..DqnConfig::default()
+        },
+        n,
+        &device,
+        &mut Rng::new(3),
+    );
+    assert!(!plain.online().predicts_band());
+    assert_eq!(plain.learn(&mut batch.clone()).band, None);
 }

@@ -243,6 +243,29 @@ fn a_resumed_run_with_mirror_augmentation_continues_exactly() {
     resumes_exactly(config);
 }
 
+/// The band head's weights and optimiser state travel in the checkpoint, and its loss is in
+/// every record once learning has started (and in none without the head).
+#[test]
+fn a_resumed_run_with_the_band_head_continues_exactly_and_records_its_loss() {
+    let mut config = small("explore-dqn-novelty-led-n1", "simple");
+    config.dqn.band_prediction_weight = 1.0;
+    let records = resumes_exactly(config.clone());
+    // Learning starts at step 50, the first record's last step.
+    assert_eq!(records.len(), 6);
+    assert!(
+        records
+            .iter()
+            .all(|r| r.band_loss.is_some_and(|l| l.is_finite() && l > 0.0)),
+        "{records:?}"
+    );
+    config.dqn.band_prediction_weight = 0.0;
+    assert!(
+        resumes_exactly(config)
+            .iter()
+            .all(|r| r.band_loss.is_none())
+    );
+}
+
 #[test]
 fn mirror_augmentation_changes_what_is_learnt_and_nothing_before_learning_starts() {
     let device = cpu_device();
@@ -561,7 +584,9 @@ fn a_held_turn_runs_its_whole_hold_before_the_policy_chooses_again() {
     );
 }
 
-fn resumes_exactly(mut config: RunConfig) {
+/// Runs `config` straight and in two halves through a checkpoint, checks they agree, and
+/// returns the resumed run's records.
+fn resumes_exactly(mut config: RunConfig) -> Vec<mdrl_learn::MetricRecord> {
     let device = cpu_device();
     config.steps = 300;
     config.learning_starts = 50;
@@ -612,6 +637,11 @@ fn resumes_exactly(mut config: RunConfig) {
             (a.td_loss.unwrap_or(0.0) - b.td_loss.unwrap_or(0.0)).abs() < 1e-4,
             "{a:?} vs {b:?}"
         );
+        assert_eq!(a.band_loss.is_some(), b.band_loss.is_some());
+        assert!(
+            (a.band_loss.unwrap_or(0.0) - b.band_loss.unwrap_or(0.0)).abs() < 1e-4,
+            "{a:?} vs {b:?}"
+        );
     }
     let n = config.memory.stack_frames;
     let header = mdrl_learn::WeightsHeader {
@@ -628,6 +658,7 @@ fn resumes_exactly(mut config: RunConfig) {
         weights(&straight),
         "the same network outputs"
     );
+    records
 }
 
 fn header() -> mdrl_learn::WeightsHeader {

@@ -152,6 +152,37 @@ fn a_dueling_network_round_trips_and_its_file_says_it_is_one() {
     assert!(error.0.contains("does not fit"), "{error}");
 }
 
+/// A network with the band-prediction head (`dqn.band_prediction_weight`) loads back with it,
+/// so learning on keeps training the head, and acts as it did.
+#[test]
+fn a_network_with_the_band_head_round_trips() {
+    let device = cpu_device();
+    let mut trained = RunConfig::preset("explore-dqn-novelty-led-n1").unwrap();
+    trained.dqn.band_prediction_weight = 1.0;
+    trained.validate().unwrap();
+    let agent = Agent::Dqn(DqnAgent::new(
+        trained.dqn.clone(),
+        1,
+        &device,
+        &mut Rng::new(2),
+    ));
+    let with_head = WeightsHeader {
+        training: Some(TrainingSettings::of(&trained)),
+        ..header(Algorithm::Dqn, 1)
+    };
+    let policy = Policy::from_agent(&agent, with_head, &device);
+    let loaded = Policy::from_bytes(&policy.to_bytes(), &device).unwrap();
+    assert_eq!(loaded.run_config().dqn.band_prediction_weight, 1.0);
+    assert_eq!(
+        loaded.act(&state(1)).unwrap(),
+        policy.act(&state(1)).unwrap()
+    );
+    // Under a header that names no head, the head's parameters do not fit.
+    let mismatched = Policy::from_agent(&agent, header(Algorithm::Dqn, 1), &device).to_bytes();
+    let error = Policy::from_bytes(&mismatched, &device).unwrap_err();
+    assert!(error.0.contains("does not fit"), "{error}");
+}
+
 /// A run's reward, action scales and agent settings travel with its weights, so acting and
 /// learning on (`mdrl eval --learn`) repeat them; a file from before the field existed learns
 /// on with the preset's.

@@ -1,10 +1,13 @@
 //! The discrete-action network (paper Fig. 4): the conv trunk, FC 512, FC 256, and one Q value
 //! per action (Left, Right, Forward); optionally with a dueling head (Wang et al. 2016), our
-//! extension, off in every preset.
+//! extension, off in every preset); and optionally a head that predicts the visit band each
+//! action leads to (`dqn.band_prediction_weight`), our extension too, also off in every preset.
 
 use burn::nn::{Linear, LinearConfig};
 use burn::prelude::*;
 use burn::tensor::activation::relu;
+
+use mdrl_core::FRAME_WIDTH;
 
 use super::conv_trunk::{ConvTrunk, ConvTrunkConfig, TRUNK_FEATURES};
 
@@ -20,6 +23,11 @@ pub struct DqnNetConfig {
     /// features (`dqn.dueling`). Off: the paper's one linear layer to the Q values.
     #[config(default = false)]
     pub dueling: bool,
+    /// A band-prediction head: for each action, the visit band (one value per image column) of
+    /// the frame it leads to, from the FC 256 features (`dqn.band_prediction_weight`). Off: the
+    /// paper's network. It takes no part in Q; the loss it adds shapes the shared features.
+    #[config(default = false)]
+    pub band_head: bool,
 }
 
 /// Q(s, ·) for a stacked state.
@@ -32,6 +40,8 @@ pub struct DqnNet {
     out: Linear,
     /// The dueling head's state value V(s); none in the paper's network.
     value: Option<Linear>,
+    /// The band-prediction head, `actions × FRAME_WIDTH` outputs; none in the paper's network.
+    band: Option<Linear>,
 }
 
 impl DqnNetConfig {
@@ -43,6 +53,9 @@ impl DqnNetConfig {
             fc2: LinearConfig::new(512, 256).init(device),
             out: LinearConfig::new(256, self.actions).init(device),
             value: self.dueling.then(|| LinearConfig::new(256, 1).init(device)),
+            band: self
+                .band_head
+                .then(|| LinearConfig::new(256, self.actions * FRAME_WIDTH).init(device)),
         }
     }
 }
@@ -52,7 +65,29 @@ impl DqnNet {
     /// - state: `[batch, n, 60, 80]`
     /// - output: `[batch, actions]`, Q values, no activation
     pub fn forward(&self, state: Tensor<4>) -> Tensor<2> {
+        self.q_head(self.features(state))
+    }
+
+    /// Q values and, where the network has the band head, its predictions, from one pass of
+    /// the trunk.
+    ///
+    /// # Shapes
+    /// - state: `[batch, n, 60, 80]`
+    /// - output: `[batch, actions]` Q values, and `[batch, actions, 80]` predicted bands (the
+    ///   share of the floor ahead along each image column that is new, 0 to 1, as the band's
+    ///   pixels are once scaled)
+    pub fn forward_with_band(&self, state: Tensor<4>) -> (Tensor<2>, Option<Tensor<3>>) {
         let x = self.features(state); // [batch, 256]
+        let band = self.band.as_ref().map(|band| {
+            let [batch, _] = x.dims();
+            band.forward(x.clone())
+                .reshape([batch, self.actions(), FRAME_WIDTH])
+        });
+        (self.q_head(x), band)
+    }
+
+    /// Q values from the FC 256 features.
+    fn q_head(&self, x: Tensor<2>) -> Tensor<2> {
         let out = self.out.forward(x.clone()); // [batch, actions]
         match &self.value {
             None => out,
@@ -60,6 +95,11 @@ impl DqnNet {
             // 2016, eq. 9).
             Some(value) => value.forward(x) + out.clone() - out.mean_dim(1), // [batch, actions]
         }
+    }
+
+    /// Actions, one Q output each.
+    fn actions(&self) -> usize {
+        self.out.weight.val().dims()[1]
     }
 
     /// The FC 256 features the head reads: `[batch, n, 60, 80]` to `[batch, 256]`.
@@ -72,6 +112,11 @@ impl DqnNet {
     /// Whether the network has a dueling head.
     pub fn is_dueling(&self) -> bool {
         self.value.is_some()
+    }
+
+    /// Whether the network has the band-prediction head.
+    pub fn predicts_band(&self) -> bool {
+        self.band.is_some()
     }
 }
 
@@ -117,6 +162,23 @@ mod tests {
     fn the_papers_network_has_no_value_head() {
         let net = DqnNetConfig::new(1).init(&cpu_device());
         assert!(!net.is_dueling());
+        assert!(!net.predicts_band());
         assert_eq!(net.forward(state(1)).dims(), [1, 3]);
+        assert!(net.forward_with_band(state(1)).1.is_none());
+    }
+
+    #[test]
+    fn the_band_head_reads_the_features_q_reads_and_leaves_q_as_it_is() {
+        let net = DqnNetConfig::new(1)
+            .with_band_head(true)
+            .init(&cpu_device());
+        assert!(net.predicts_band());
+        let (q, band) = net.forward_with_band(state(2));
+        assert_eq!(values(q), values(net.forward(state(2))));
+        let band = band.expect("a band head");
+        assert_eq!(band.dims(), [2, 3, FRAME_WIDTH]);
+        // Row-major [batch, action, column]: the head's flat outputs, action by action.
+        let flat = values(net.band.as_ref().unwrap().forward(net.features(state(2))));
+        assert_eq!(values(band), flat);
     }
 }
