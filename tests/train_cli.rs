@@ -397,8 +397,9 @@ fn eval_can_drive_weights_with_another_action_choice_and_says_so() {
 fn the_visit_window_of_a_drive_can_be_set_and_changes_what_the_band_shows() {
     // The shipped DQN draws the visit band, trained with a window of 1,000 steps. Held for one
     // step, nearly every cell is new again by the time the body looks at it; held for the whole
-    // drive (0), only floor never entered is. The band the policy sees differs, so the drives
-    // do: if the flag were ignored, the two would be the same drive.
+    // drive (0), only floor never entered is. The band the policy sees differs, so its Q values
+    // do (its actions may not: the shipped weights barely act on the band, sweeps/FINDINGS.md):
+    // if the flag were ignored, the two would be the same drive, value for value.
     let tmp = TempDir::new("eval-visit-window");
     let shipped = Path::new(env!("CARGO_MANIFEST_DIR")).join("web/models/dqn-simple.mdrl");
     let drive = |window: &str| {
@@ -426,13 +427,21 @@ fn the_visit_window_of_a_drive_can_be_set_and_changes_what_the_band_shows() {
         std::fs::read_to_string(&trace)
             .unwrap()
             .lines()
-            .map(|l| serde_json::from_str::<serde_json::Value>(l).unwrap()["action"].clone())
+            .map(|l| serde_json::from_str::<serde_json::Value>(l).unwrap()["outputs"].clone())
             .collect::<Vec<_>>()
     };
     let whole_drive = drive("0");
     let one_step = drive("1");
     assert_eq!(whole_drive.len(), 600);
-    assert_ne!(whole_drive, one_step);
+    let differ = whole_drive
+        .iter()
+        .zip(&one_step)
+        .filter(|(a, b)| a != b)
+        .count();
+    assert!(
+        differ > 100,
+        "the Q values see another band on {differ} of 600 steps"
+    );
     // The table says so, with no action-choice flag beside it.
     let table = eval(&shipped, "simple", "50", &["--visit-window-steps", "0"]);
     assert!(

@@ -21,13 +21,20 @@ fn model(name: &str) -> Policy {
 
 #[test]
 fn every_shipped_model_decodes_into_the_current_networks() {
-    // The shipped DQN is the best exploring preset's, explore-dqn-visits-n1 (web/models/README.md).
+    // The shipped DQN is the best exploring preset's, explore-dqn-novelty-led-n1
+    // (web/models/README.md). Its sweep named it as explore-dqn-visits-n1 with the reward
+    // changed, so that is the header's preset, and the reward and fusion are the preset's.
     let dqn = model("dqn-simple.mdrl");
     assert_eq!(
         (dqn.header.algorithm, dqn.stack_frames()),
         (Algorithm::Dqn, 1)
     );
     assert_eq!(dqn.header.preset, "explore-dqn-visits-n1");
+    let preset = mdrl_learn::RunConfig::preset("explore-dqn-novelty-led-n1").unwrap();
+    let trained = dqn.run_config();
+    assert_eq!(trained.reward, preset.reward);
+    assert_eq!(trained.fusion, preset.fusion);
+    assert_eq!(trained.actions, preset.actions);
     let ddpg = model("ddpg-simple.mdrl");
     assert_eq!(
         (ddpg.header.algorithm, ddpg.stack_frames()),
