@@ -122,65 +122,55 @@ fn the_fusion_a_policy_was_trained_with_travels_with_its_weights_into_acting() {
     assert_eq!(legacy.fusion, FusionConfig::default());
 }
 
-/// A dueling network's file says so in its training header, and loads into the network it names.
-#[test]
-fn a_dueling_network_round_trips_and_its_file_says_it_is_one() {
+/// Writes a fresh agent of `trained`'s network (a head the paper's network lacks) with its
+/// training settings, reads it back and checks it acts as before, and that the same
+/// parameters under a header naming the paper's network are refused; returns the loaded file.
+fn round_trips_with_its_extra_head(trained: &RunConfig, seed: u64) -> Policy {
     let device = cpu_device();
-    let mut trained = RunConfig::preset("dqn-n1").unwrap();
-    trained.dqn.dueling = true;
+    trained.validate().unwrap();
     let agent = Agent::Dqn(DqnAgent::new(
         trained.dqn.clone(),
         1,
         &device,
-        &mut Rng::new(1),
+        &mut Rng::new(seed),
     ));
-    let dueling = WeightsHeader {
-        training: Some(TrainingSettings::of(&trained)),
+    let with_settings = WeightsHeader {
+        training: Some(TrainingSettings::of(trained)),
         ..header(Algorithm::Dqn, 1)
     };
-    let policy = Policy::from_agent(&agent, dueling.clone(), &device);
-    let bytes = policy.to_bytes();
-    let loaded = Policy::from_bytes(&bytes, &device).unwrap();
-    assert!(loaded.run_config().dqn.dueling);
+    let policy = Policy::from_agent(&agent, with_settings, &device);
+    let loaded = Policy::from_bytes(&policy.to_bytes(), &device).unwrap();
     assert_eq!(
         loaded.act(&state(1)).unwrap(),
         policy.act(&state(1)).unwrap()
     );
-    // The same parameters under a header that says the paper's network do not fit it.
     let mismatched = Policy::from_agent(&agent, header(Algorithm::Dqn, 1), &device).to_bytes();
     let error = Policy::from_bytes(&mismatched, &device).unwrap_err();
     assert!(error.0.contains("does not fit"), "{error}");
+    loaded
+}
+
+/// A dueling network's file says so in its training header, and loads into the network it names.
+#[test]
+fn a_dueling_network_round_trips_and_its_file_says_it_is_one() {
+    let mut trained = RunConfig::preset("dqn-n1").unwrap();
+    trained.dqn.dueling = true;
+    assert!(
+        round_trips_with_its_extra_head(&trained, 1)
+            .run_config()
+            .dqn
+            .dueling
+    );
 }
 
 /// A network with the band-prediction head (`dqn.band_prediction_weight`) loads back with it,
 /// so learning on keeps training the head, and acts as it did.
 #[test]
 fn a_network_with_the_band_head_round_trips() {
-    let device = cpu_device();
     let mut trained = RunConfig::preset("explore-dqn-novelty-led-n1").unwrap();
     trained.dqn.band_prediction_weight = 1.0;
-    trained.validate().unwrap();
-    let agent = Agent::Dqn(DqnAgent::new(
-        trained.dqn.clone(),
-        1,
-        &device,
-        &mut Rng::new(2),
-    ));
-    let with_head = WeightsHeader {
-        training: Some(TrainingSettings::of(&trained)),
-        ..header(Algorithm::Dqn, 1)
-    };
-    let policy = Policy::from_agent(&agent, with_head, &device);
-    let loaded = Policy::from_bytes(&policy.to_bytes(), &device).unwrap();
+    let loaded = round_trips_with_its_extra_head(&trained, 2);
     assert_eq!(loaded.run_config().dqn.band_prediction_weight, 1.0);
-    assert_eq!(
-        loaded.act(&state(1)).unwrap(),
-        policy.act(&state(1)).unwrap()
-    );
-    // Under a header that names no head, the head's parameters do not fit.
-    let mismatched = Policy::from_agent(&agent, header(Algorithm::Dqn, 1), &device).to_bytes();
-    let error = Policy::from_bytes(&mismatched, &device).unwrap_err();
-    assert!(error.0.contains("does not fit"), "{error}");
 }
 
 /// A run's reward, action scales and agent settings travel with its weights, so acting and
