@@ -331,9 +331,6 @@ impl DqnAgent {
             )
         });
 
-        // The band head's targets come from s′ as the batch has it; the TD target's pass takes
-        // `next_states` itself.
-        let next_states_for_band = next_states.clone();
         let parts = self.halves.parts(size);
         let split = parts.len() > 1;
         let (online, target, config) = (&self.online, &self.target, &self.config);
@@ -347,6 +344,11 @@ impl DqnAgent {
             };
             let next_states = next_states.clone().narrow(0, rows.start, rows.len());
             let states = states.clone().narrow(0, rows.start, rows.len()).autodiff();
+            // The band head's targets: the band of s′'s newest frame (with multi-step returns,
+            // the band m steps on).
+            let band_targets = config
+                .predicts_band()
+                .then(|| next_band(next_states.clone()).autodiff());
 
             // y = r + γ max_a Q′(s′, a): no terminal states, learning never resets (section
             // 3.2). Double DQN: y = r + γ Q′(s′, argmax_a Q(s′, a)). Where the bumper shield
@@ -378,19 +380,9 @@ impl DqnAgent {
                         .forward(q_taken, targets, Reduction::Mean)
                 }
             };
-            // The band head's error on the band the taken action led to (the newest frame of
-            // s′; with multi-step returns, the band m steps on).
-            let band_loss = band.map(|band| {
-                MseLoss::new().forward(
-                    taken_band(band, taken),
-                    next_band(
-                        next_states_for_band
-                            .clone()
-                            .narrow(0, rows.start, rows.len()),
-                    )
-                    .autodiff(),
-                    Reduction::Mean,
-                )
+            // The band head's error on the band the taken action led to.
+            let band_loss = band.zip(band_targets).map(|(band, targets)| {
+                MseLoss::new().forward(taken_band(band, taken), targets, Reduction::Mean)
             });
             let weight = rows.len() as f32 / size as f32;
             let td_value = td_loss.clone().into_scalar::<f32>();
@@ -411,12 +403,10 @@ impl DqnAgent {
             )
         });
         let td = losses.iter().map(|(weight, (td, _), _)| weight * td).sum();
-        let band = self.config.predicts_band().then(|| {
-            losses
-                .iter()
-                .map(|(weight, (_, band), _)| weight * band.unwrap_or(0.0))
-                .sum()
-        });
+        let band = losses
+            .iter()
+            .map(|(weight, (_, band), _)| band.map(|band| weight * band))
+            .sum();
         let mut grads = crate::data_parallel::weighted_sum(
             &self.online,
             losses
