@@ -94,6 +94,16 @@ pub struct DqnConfig {
     /// Jaderberg et al. 2017, UNREAL). Needs `fusion.visit_rows` above 0.
     #[cfg_attr(feature = "openapi", schema(minimum = 0.0))]
     pub band_prediction_weight: f32,
+    /// A recurrent Q network (our extension; DRQN, Hausknecht and Stone 2015;
+    /// [`crate::networks::DqnNetConfig::recurrent`]; docs/DECISIONS.md, "A recurrent Q
+    /// network"): the layers up to FC 256 read each of the state's n frames alone and a GRU
+    /// folds them, oldest to newest, into the features the Q values come from. The paper's
+    /// first convolution mixes the n frames linearly in one 8 × 8 window, before the network
+    /// has found anything in any of them; a recurrence first reads each frame and then
+    /// combines what it found. The state stays the last n frames, so a policy still acts on
+    /// its state alone, and the memory is as long as the frame stack's. Needs n of 2 or more.
+    /// Off in every preset; off leaves the network the paper's.
+    pub recurrent: bool,
 }
 
 /// The most steps a multi-step return may take (`dqn.n_step`): Rainbow uses 3, and by 10
@@ -117,6 +127,7 @@ impl Default for DqnConfig {
             mirror: false,
             dueling: false,
             band_prediction_weight: 0.0,
+            recurrent: false,
         }
     }
 }
@@ -165,6 +176,14 @@ impl DqnConfig {
     /// Whether the network carries the band-prediction head (`band_prediction_weight` above 0).
     pub fn predicts_band(&self) -> bool {
         self.band_prediction_weight > 0.0
+    }
+
+    /// The shape of network these hyperparameters train, for states of `stack_frames` frames.
+    pub fn net_config(&self, stack_frames: usize) -> DqnNetConfig {
+        DqnNetConfig::new(stack_frames)
+            .with_dueling(self.dueling)
+            .with_band_head(self.predicts_band())
+            .with_recurrent(self.recurrent)
     }
 
     /// ε at `step` (linear annealing, then constant).
@@ -273,10 +292,7 @@ impl DqnAgent {
     ) -> Self {
         let train_device = device.clone().autodiff();
         let online = seeded_init(
-            DqnNetConfig::new(stack_frames)
-                .with_dueling(config.dueling)
-                .with_band_head(config.predicts_band())
-                .init(&train_device),
+            config.net_config(stack_frames).init(&train_device),
             init_rng,
         );
         let target = online.valid();
@@ -464,10 +480,7 @@ impl DqnAgent {
 
     /// A blank network of this agent's shape on `device`, to load records into.
     pub fn blank_network(&self, device: &Device) -> DqnNet {
-        DqnNetConfig::new(self.stack_frames)
-            .with_dueling(self.config.dueling)
-            .with_band_head(self.config.predicts_band())
-            .init(device)
+        self.config.net_config(self.stack_frames).init(device)
     }
 }
 

@@ -513,6 +513,16 @@ impl RunConfig {
                 "predicts the visit band, so it needs fusion.visit_rows above 0 (or 0 here)",
             ));
         }
+        if self.algorithm == Algorithm::Dqn && self.dqn.recurrent && self.memory.stack_frames < 2 {
+            return Err(ConfigError::new(
+                "dqn.recurrent",
+                format!(
+                    "folds the state's frames with a GRU, so it needs memory.stack_frames of 2 or \
+                     more, got {}",
+                    self.memory.stack_frames
+                ),
+            ));
+        }
         self.fusion.validate().map_err(|e| e.within("fusion"))
     }
 
@@ -836,6 +846,19 @@ mod tests {
             .unwrap()
             .dqn
             .predicts_band()
+        );
+        // A recurrent network folds two frames or more.
+        assert_eq!(
+            field(r#"{"preset": "explore-dqn-novelty-led-n1", "dqn": {"recurrent": true}}"#),
+            "dqn.recurrent"
+        );
+        assert!(
+            RunConfig::from_json(
+                r#"{"preset": "explore-dqn-novelty-led-n5", "dqn": {"recurrent": true}}"#
+            )
+            .unwrap()
+            .dqn
+            .recurrent
         );
         // Multi-step returns take 1 to 10 steps.
         assert_eq!(field(r#"{"dqn": {"n_step": 0}}"#), "dqn.n_step");

@@ -234,15 +234,12 @@ impl Policy {
         let n = header.stack_frames;
         let net = match header.algorithm {
             Algorithm::Dqn => PolicyNet::Dqn(load_module(
-                DqnNetConfig::new(n)
-                    .with_dueling(header.training.as_ref().is_some_and(|t| t.dqn.dueling))
-                    .with_band_head(
-                        header
-                            .training
-                            .as_ref()
-                            .is_some_and(|t| t.dqn.predicts_band()),
-                    )
-                    .init(device),
+                match &header.training {
+                    Some(training) => training.dqn.net_config(n),
+                    // Files written before the settings were: the paper's network.
+                    None => DqnNetConfig::new(n),
+                }
+                .init(device),
                 container.get("policy")?,
                 "policy",
             )?),

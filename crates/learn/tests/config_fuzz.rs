@@ -100,11 +100,12 @@ fn set(config: &mut RunConfig, field: usize, v: f64) {
         50 => config.fusion.clearance_in_bands = v > 0.5,
         51 => config.reward.motion_weight = f,
         52 => config.dqn.band_prediction_weight = f,
+        53 => config.dqn.recurrent = v > 0.5,
         _ => config.seed = small(v, u64::MAX as f64),
     }
 }
 
-const FIELDS: usize = 54;
+const FIELDS: usize = 55;
 
 fn run_config() -> impl Strategy<Value = RunConfig> {
     (

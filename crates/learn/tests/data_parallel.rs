@@ -63,13 +63,18 @@ fn relative_gap(a: &[f32], b: &[f32], start: &[f32]) -> f32 {
     gap / moved
 }
 
-fn dqn_after(split: bool, updates: usize, band: f32) -> (Vec<f32>, Vec<f32>, Vec<f32>) {
+fn dqn_after(
+    split: bool,
+    updates: usize,
+    (band, recurrent): (f32, bool),
+) -> (Vec<f32>, Vec<f32>, Vec<f32>) {
     let memory = replay(4, 300, false);
     let device = cpu_device();
     let mut agent = DqnAgent::new(
         DqnConfig {
             double: true,
             band_prediction_weight: band,
+            recurrent,
             ..DqnConfig::default()
         },
         4,
@@ -89,31 +94,32 @@ fn dqn_after(split: bool, updates: usize, band: f32) -> (Vec<f32>, Vec<f32>, Vec
     (start, parameters(agent.online()), losses)
 }
 
-/// Without and with the band head (`dqn.band_prediction_weight`), whose loss the halves also
-/// average.
+/// The paper's network, with the band head (`dqn.band_prediction_weight`), whose loss the
+/// halves also average, and recurrent (`dqn.recurrent`).
 #[test]
 fn a_dqn_update_in_halves_is_the_whole_batch_update() {
-    for band in [0.0, 1.0] {
-        let (start, whole, whole_losses) = dqn_after(false, 3, band);
-        let (_, halves, half_losses) = dqn_after(true, 3, band);
+    for variant in [(0.0, false), (1.0, false), (0.0, true)] {
+        let (start, whole, whole_losses) = dqn_after(false, 3, variant);
+        let (_, halves, half_losses) = dqn_after(true, 3, variant);
         let gap = relative_gap(&whole, &halves, &start);
         // Adam divides each gradient by its own running size, so a component near zero, which
         // reassociating the sum changes most, moves by a visible share of a step; the band
         // head's 61,440 weights bring more of them (gaps of 0.0005 to 0.0024 over 1 to 3
         // updates where the paper's network's are 0.0007 to 0.001; the losses agree to 1e-7).
-        let bound = if band > 0.0 { 5e-3 } else { 1e-3 };
+        let bound = if variant.0 > 0.0 { 5e-3 } else { 1e-3 };
         assert!(
             gap < bound,
-            "the halves' updates drift from the whole batch's: {gap} (band weight {band})"
+            "the halves' updates drift from the whole batch's: {gap} (band weight, recurrent: \
+             {variant:?})"
         );
         assert_eq!(whole_losses.len(), half_losses.len());
         for (a, b) in whole_losses.iter().zip(&half_losses) {
             assert!(
                 (a - b).abs() <= 1e-4 * a.abs().max(1.0),
-                "loss {a} against {b} (band weight {band})"
+                "loss {a} against {b} ({variant:?})"
             );
         }
-        let (_, again, again_losses) = dqn_after(true, 3, band);
+        let (_, again, again_losses) = dqn_after(true, 3, variant);
         assert!(
             halves == again,
             "the same seed makes the same updates, bit for bit"

@@ -266,6 +266,14 @@ fn a_resumed_run_with_the_band_head_continues_exactly_and_records_its_loss() {
     );
 }
 
+/// A recurrent network's GRU and its optimiser state travel in the checkpoint too.
+#[test]
+fn a_resumed_run_with_a_recurrent_network_continues_exactly() {
+    let mut config = small("explore-dqn-novelty-led-n5", "simple");
+    config.dqn.recurrent = true;
+    resumes_exactly(config);
+}
+
 #[test]
 fn mirror_augmentation_changes_what_is_learnt_and_nothing_before_learning_starts() {
     let device = cpu_device();

@@ -122,29 +122,30 @@ fn the_fusion_a_policy_was_trained_with_travels_with_its_weights_into_acting() {
     assert_eq!(legacy.fusion, FusionConfig::default());
 }
 
-/// Writes a fresh agent of `trained`'s network (a head the paper's network lacks) with its
+/// Writes a fresh agent of `trained`'s network (a head or layer the paper's network lacks) with its
 /// training settings, reads it back and checks it acts as before, and that the same
 /// parameters under a header naming the paper's network are refused; returns the loaded file.
 fn round_trips_with_its_extra_head(trained: &RunConfig, seed: u64) -> Policy {
     let device = cpu_device();
     trained.validate().unwrap();
+    let n = trained.memory.stack_frames;
     let agent = Agent::Dqn(DqnAgent::new(
         trained.dqn.clone(),
-        1,
+        n,
         &device,
         &mut Rng::new(seed),
     ));
     let with_settings = WeightsHeader {
         training: Some(TrainingSettings::of(trained)),
-        ..header(Algorithm::Dqn, 1)
+        ..header(Algorithm::Dqn, n)
     };
     let policy = Policy::from_agent(&agent, with_settings, &device);
     let loaded = Policy::from_bytes(&policy.to_bytes(), &device).unwrap();
     assert_eq!(
-        loaded.act(&state(1)).unwrap(),
-        policy.act(&state(1)).unwrap()
+        loaded.act(&state(n)).unwrap(),
+        policy.act(&state(n)).unwrap()
     );
-    let mismatched = Policy::from_agent(&agent, header(Algorithm::Dqn, 1), &device).to_bytes();
+    let mismatched = Policy::from_agent(&agent, header(Algorithm::Dqn, n), &device).to_bytes();
     let error = Policy::from_bytes(&mismatched, &device).unwrap_err();
     assert!(error.0.contains("does not fit"), "{error}");
     loaded
@@ -171,6 +172,16 @@ fn a_network_with_the_band_head_round_trips() {
     trained.dqn.band_prediction_weight = 1.0;
     let loaded = round_trips_with_its_extra_head(&trained, 2);
     assert_eq!(loaded.run_config().dqn.band_prediction_weight, 1.0);
+}
+
+/// A recurrent network (`dqn.recurrent`) loads back as one: its one-channel trunk and its GRU
+/// fit no paper's network of the same n.
+#[test]
+fn a_recurrent_network_round_trips() {
+    let mut trained = RunConfig::preset("explore-dqn-novelty-led-n5").unwrap();
+    trained.dqn.recurrent = true;
+    let loaded = round_trips_with_its_extra_head(&trained, 3);
+    assert!(loaded.run_config().dqn.recurrent);
 }
 
 /// A run's reward, action scales and agent settings travel with its weights, so acting and

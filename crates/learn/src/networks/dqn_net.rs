@@ -1,7 +1,9 @@
 //! The discrete-action network (paper Fig. 4): the conv trunk, FC 512, FC 256, and one Q value
 //! per action (Left, Right, Forward); optionally with a dueling head (Wang et al. 2016), our
 //! extension, off in every preset); and optionally a head that predicts the visit band each
-//! action leads to (`dqn.band_prediction_weight`), our extension too, also off in every preset.
+//! action leads to (`dqn.band_prediction_weight`), our extension too, also off in every preset;
+//! and optionally recurrent (`dqn.recurrent`, DRQN): the layers up to FC 256 read each frame
+//! alone and a GRU folds their features over the state's frames, also off in every preset.
 
 use burn::nn::{Linear, LinearConfig};
 use burn::prelude::*;
@@ -10,6 +12,10 @@ use burn::tensor::activation::relu;
 use mdrl_core::FRAME_WIDTH;
 
 use super::conv_trunk::{ConvTrunk, ConvTrunkConfig, TRUNK_FEATURES};
+use super::frame_gru::{FrameGru, FrameGruConfig};
+
+/// Features the Q head reads: FC 256's outputs, or the GRU's hidden state of the same size.
+const FEATURES: usize = 256;
 
 /// Configuration of a [`DqnNet`].
 #[derive(Config, Debug)]
@@ -28,6 +34,12 @@ pub struct DqnNetConfig {
     /// paper's network. It takes no part in Q; the loss it adds shapes the shared features.
     #[config(default = false)]
     pub band_head: bool,
+    /// Recurrent (`dqn.recurrent`; DRQN, Hausknecht and Stone 2015): the trunk, FC 512 and
+    /// FC 256 read each of the n frames alone (one input channel), and a GRU of 256 folds
+    /// their features from the oldest frame to the newest; the heads read its last state.
+    /// Off: the paper's network, whose first convolution reads the n frames as channels.
+    #[config(default = false)]
+    pub recurrent: bool,
 }
 
 /// Q(s, ·) for a stacked state.
@@ -42,20 +54,29 @@ pub struct DqnNet {
     value: Option<Linear>,
     /// The band-prediction head, `actions × FRAME_WIDTH` outputs; none in the paper's network.
     band: Option<Linear>,
+    /// The GRU over the frames' features of a recurrent network; none in the paper's network.
+    memory: Option<FrameGru>,
 }
 
 impl DqnNetConfig {
     /// A network with freshly initialised weights on `device`.
     pub fn init(&self, device: &Device) -> DqnNet {
         DqnNet {
-            trunk: ConvTrunkConfig::new(self.stack_frames).init(device),
+            // A recurrent network's trunk reads one frame at a time.
+            trunk: ConvTrunkConfig::new(if self.recurrent { 1 } else { self.stack_frames })
+                .init(device),
             fc1: LinearConfig::new(TRUNK_FEATURES, 512).init(device),
-            fc2: LinearConfig::new(512, 256).init(device),
-            out: LinearConfig::new(256, self.actions).init(device),
-            value: self.dueling.then(|| LinearConfig::new(256, 1).init(device)),
+            fc2: LinearConfig::new(512, FEATURES).init(device),
+            out: LinearConfig::new(FEATURES, self.actions).init(device),
+            value: self
+                .dueling
+                .then(|| LinearConfig::new(FEATURES, 1).init(device)),
             band: self
                 .band_head
-                .then(|| LinearConfig::new(256, self.actions * FRAME_WIDTH).init(device)),
+                .then(|| LinearConfig::new(FEATURES, self.actions * FRAME_WIDTH).init(device)),
+            memory: self
+                .recurrent
+                .then(|| FrameGruConfig::new(FEATURES, FEATURES).init(device)),
         }
     }
 }
@@ -102,10 +123,23 @@ impl DqnNet {
         self.out.weight.val().dims()[1]
     }
 
-    /// The FC 256 features the head reads: `[batch, n, 60, 80]` to `[batch, 256]`.
+    /// The features the heads read, `[batch, n, 60, 80]` to `[batch, 256]`: FC 256's, or in a
+    /// recurrent network the GRU's last state over each frame's FC 256 features.
     fn features(&self, state: Tensor<4>) -> Tensor<2> {
-        let x = self.trunk.forward(state); // [batch, 1536]
-        let x = relu(self.fc1.forward(x)); // [batch, 512]
+        match &self.memory {
+            None => self.frame_features(state),
+            Some(memory) => {
+                let [batch, n, height, width] = state.dims();
+                let each = self.frame_features(state.reshape([batch * n, 1, height, width]));
+                memory.forward(each.reshape([batch, n, FEATURES]))
+            }
+        }
+    }
+
+    /// The trunk, FC 512 and FC 256: `[rows, channels, 60, 80]` to `[rows, 256]`.
+    fn frame_features(&self, input: Tensor<4>) -> Tensor<2> {
+        let x = self.trunk.forward(input); // [rows, 1536]
+        let x = relu(self.fc1.forward(x)); // [rows, 512]
         relu(self.fc2.forward(x))
     }
 
@@ -117,6 +151,11 @@ impl DqnNet {
     /// Whether the network has the band-prediction head.
     pub fn predicts_band(&self) -> bool {
         self.band.is_some()
+    }
+
+    /// Whether the network is recurrent over the state's frames.
+    pub fn is_recurrent(&self) -> bool {
+        self.memory.is_some()
     }
 }
 
@@ -180,5 +219,42 @@ mod tests {
         // Row-major [batch, action, column]: the head's flat outputs, action by action.
         let flat = values(net.band.as_ref().unwrap().forward(net.features(state(2))));
         assert_eq!(values(band), flat);
+    }
+
+    #[test]
+    fn a_recurrent_network_reads_each_frame_alone_and_folds_them_with_its_gru() {
+        let device = cpu_device();
+        let net = DqnNetConfig::new(3).with_recurrent(true).init(&device);
+        assert!(net.is_recurrent());
+        let frames = state(6).reshape([2, 3, 60, 80]);
+        let q = values(net.forward(frames.clone()));
+        assert_eq!(q.len(), 6);
+
+        // By hand: each frame through the one-channel layers on its own, then the GRU over
+        // the three per sample.
+        let mut each = Vec::new();
+        for row in 0..2 {
+            for frame in 0..3 {
+                let one = frames.clone().narrow(0, row, 1).narrow(1, frame, 1);
+                each.extend(values(net.frame_features(one)));
+            }
+        }
+        let each = Tensor::<1>::from_floats(each.as_slice(), &device).reshape([2, 3, FEATURES]);
+        let h = net.memory.as_ref().unwrap().forward(each);
+        let expected = values(net.q_head(h));
+        for (got, expected) in q.iter().zip(&expected) {
+            assert!((got - expected).abs() < 1e-5, "{got} against {expected}");
+        }
+
+        // The newest frame and the oldest swapped: the same frames, another Q.
+        let swapped = Tensor::cat(
+            vec![
+                frames.clone().narrow(1, 2, 1),
+                frames.clone().narrow(1, 1, 1),
+                frames.narrow(1, 0, 1),
+            ],
+            1,
+        );
+        assert_ne!(values(net.forward(swapped)), q);
     }
 }

@@ -3,6 +3,7 @@
 pub mod conv_trunk;
 pub mod ddpg_nets;
 pub mod dqn_net;
+pub mod frame_gru;
 
 use burn::prelude::*;
 use mdrl_core::{FRAME_HEIGHT, FRAME_WIDTH};
