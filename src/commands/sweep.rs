@@ -31,6 +31,12 @@ pub fn run(args: SweepArgs) -> Result<(), String> {
     }
     let spec = read_spec(&args.sweep)?;
     let dir = sweep_dir(&args, &spec);
+    for (short, long) in spec.lengthened_configs() {
+        eprintln!(
+            "note: {long} is {short} with more steps; every schedule runs on absolute steps, so \
+             {long}'s first steps repeat {short}'s for each seed"
+        );
+    }
     if args.dry_run {
         use std::io::Write as _;
         let mut out = std::io::stdout().lock();

@@ -318,6 +318,37 @@ impl SweepSpec {
         Ok(config)
     }
 
+    /// Pairs of configs that differ in their step budget alone, as `(shorter, longer)`
+    /// names: every schedule (ε, learning starts, checkpoints) runs on absolute steps, so the
+    /// longer run's first steps are the shorter run's, the same seed's choices and all, and a
+    /// rule that chooses a checkpoint both reach picks the same weights for both. The sweep
+    /// says so before it trains (sweeps/FINDINGS.md, `dev-wide-lr`).
+    pub fn lengthened_configs(&self) -> Vec<(String, String)> {
+        let seed = self.seeds.first().copied().unwrap_or(0);
+        let configs: Vec<Option<RunConfig>> = (0..self.configs.len())
+            .map(|index| self.run_config(index, seed).ok())
+            .collect();
+        let mut pairs = Vec::new();
+        for (i, a) in configs.iter().enumerate() {
+            for (j, b) in configs.iter().enumerate().skip(i + 1) {
+                let (Some(a), Some(b)) = (a, b) else { continue };
+                if a.steps != b.steps
+                    && (RunConfig {
+                        steps: b.steps,
+                        ..a.clone()
+                    }) == *b
+                {
+                    let (short, long) = if a.steps < b.steps { (i, j) } else { (j, i) };
+                    pairs.push((
+                        self.configs[short].name.clone(),
+                        self.configs[long].name.clone(),
+                    ));
+                }
+            }
+        }
+        pairs
+    }
+
     /// The baselines, parsed (checked by [`SweepSpec::validate`]).
     pub fn baseline_policies(&self) -> Vec<BaselinePolicy> {
         self.baselines
@@ -406,6 +437,32 @@ mod tests {
             )),
             "evaluation.visit_window_steps"
         );
+    }
+
+    #[test]
+    fn configs_that_differ_only_in_their_steps_are_named() {
+        let spec = SweepSpec::from_json(GOOD, any_world).unwrap();
+        assert!(
+            spec.lengthened_configs().is_empty(),
+            "n1 and n8 differ in n"
+        );
+        let longer = with(
+            r#"{"name": "n8", "config": {"preset": "dqn-n8", "steps": 300}}"#,
+            r#"{"name": "n1-long", "config": {"preset": "dqn-n1", "steps": 600}}"#,
+        )
+        .replace(r#"[["n8", "n1"]]"#, r#"[["n1-long", "n1"]]"#);
+        let spec = SweepSpec::from_json(&longer, any_world).unwrap();
+        assert_eq!(
+            spec.lengthened_configs(),
+            vec![("n1".to_string(), "n1-long".to_string())]
+        );
+        // Longer and with another learning rate: a run of its own from the first step.
+        let other = longer.replace(
+            r#""steps": 600}"#,
+            r#""steps": 600, "dqn": {"learning_rate": 0.0001}}"#,
+        );
+        let spec = SweepSpec::from_json(&other, any_world).unwrap();
+        assert!(spec.lengthened_configs().is_empty());
     }
 
     #[test]
