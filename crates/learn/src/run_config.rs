@@ -805,6 +805,7 @@ mod tests {
         let n5 = RunConfig::from_json(r#"{"memory": {"stack_frames": 5}}"#).unwrap();
         assert_eq!((n5.preset.as_str(), n5.memory.stack_frames), ("dqn-n8", 5));
         let field = |text: &str| RunConfig::from_json(text).unwrap_err().field;
+        let dqn_of = |text: &str| RunConfig::from_json(text).unwrap().dqn;
         assert_eq!(
             field(r#"{"memory": {"stack_frames": 17}}"#),
             "memory.stack_frames"
@@ -840,11 +841,9 @@ mod tests {
             );
         }
         assert!(
-            RunConfig::from_json(
+            dqn_of(
                 r#"{"preset": "explore-dqn-novelty-led-n1", "dqn": {"band_prediction_weight": 1.0}}"#
             )
-            .unwrap()
-            .dqn
             .predicts_band()
         );
         // A recurrent network folds two frames or more.
@@ -853,23 +852,13 @@ mod tests {
             "dqn.recurrent"
         );
         assert!(
-            RunConfig::from_json(
-                r#"{"preset": "explore-dqn-novelty-led-n5", "dqn": {"recurrent": true}}"#
-            )
-            .unwrap()
-            .dqn
-            .recurrent
+            dqn_of(r#"{"preset": "explore-dqn-novelty-led-n5", "dqn": {"recurrent": true}}"#)
+                .recurrent
         );
         // Multi-step returns take 1 to 10 steps.
         assert_eq!(field(r#"{"dqn": {"n_step": 0}}"#), "dqn.n_step");
         assert_eq!(field(r#"{"dqn": {"n_step": 11}}"#), "dqn.n_step");
-        assert_eq!(
-            RunConfig::from_json(r#"{"dqn": {"n_step": 3}}"#)
-                .unwrap()
-                .dqn
-                .n_step,
-            3
-        );
+        assert_eq!(dqn_of(r#"{"dqn": {"n_step": 3}}"#).n_step, 3);
         // The clearance view's disc is from 0 (off) to 1 m.
         for bad in ["-0.1", "1.5"] {
             assert_eq!(

@@ -122,10 +122,10 @@ fn the_fusion_a_policy_was_trained_with_travels_with_its_weights_into_acting() {
     assert_eq!(legacy.fusion, FusionConfig::default());
 }
 
-/// Writes a fresh agent of `trained`'s network (a head or layer the paper's network lacks) with its
+/// Writes a fresh agent of `trained`'s network (with a head or layer the paper's network lacks) with its
 /// training settings, reads it back and checks it acts as before, and that the same
 /// parameters under a header naming the paper's network are refused; returns the loaded file.
-fn round_trips_with_its_extra_head(trained: &RunConfig, seed: u64) -> Policy {
+fn round_trips_as_the_network_it_names(trained: &RunConfig, seed: u64) -> Policy {
     let device = cpu_device();
     trained.validate().unwrap();
     let n = trained.memory.stack_frames;
@@ -157,7 +157,7 @@ fn a_dueling_network_round_trips_and_its_file_says_it_is_one() {
     let mut trained = RunConfig::preset("dqn-n1").unwrap();
     trained.dqn.dueling = true;
     assert!(
-        round_trips_with_its_extra_head(&trained, 1)
+        round_trips_as_the_network_it_names(&trained, 1)
             .run_config()
             .dqn
             .dueling
@@ -170,7 +170,7 @@ fn a_dueling_network_round_trips_and_its_file_says_it_is_one() {
 fn a_network_with_the_band_head_round_trips() {
     let mut trained = RunConfig::preset("explore-dqn-novelty-led-n1").unwrap();
     trained.dqn.band_prediction_weight = 1.0;
-    let loaded = round_trips_with_its_extra_head(&trained, 2);
+    let loaded = round_trips_as_the_network_it_names(&trained, 2);
     assert_eq!(loaded.run_config().dqn.band_prediction_weight, 1.0);
 }
 
@@ -180,7 +180,7 @@ fn a_network_with_the_band_head_round_trips() {
 fn a_recurrent_network_round_trips() {
     let mut trained = RunConfig::preset("explore-dqn-novelty-led-n5").unwrap();
     trained.dqn.recurrent = true;
-    let loaded = round_trips_with_its_extra_head(&trained, 3);
+    let loaded = round_trips_as_the_network_it_names(&trained, 3);
     assert!(loaded.run_config().dqn.recurrent);
 }
 

@@ -60,6 +60,8 @@ impl FrameGru {
             .input
             .forward(frames.reshape([batch * n, input]))
             .reshape([batch, n, 3 * size]);
+        // Gate k's share of a `[batch, 3h]` product: reset, update, candidate.
+        let part = |t: &Tensor<2>, k: usize| t.clone().narrow(1, k * size, size);
         let mut h = Tensor::<2>::zeros([batch, size], &gates_in.device());
         // Oldest frame first: frame n − 1 of a state is the oldest.
         for frame in (0..n).rev() {
@@ -68,7 +70,6 @@ impl FrameGru {
                 .narrow(1, frame, 1)
                 .reshape([batch, 3 * size]);
             let hh = self.hidden.forward(h.clone());
-            let part = |t: &Tensor<2>, k: usize| t.clone().narrow(1, k * size, size);
             let reset = sigmoid(part(&x, 0) + part(&hh, 0));
             let update = sigmoid(part(&x, 1) + part(&hh, 1));
             let candidate = tanh(part(&x, 2) + reset * part(&hh, 2));
