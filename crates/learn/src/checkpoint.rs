@@ -14,6 +14,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::container::{Container, FileKind};
 use crate::metrics::MetricAccumulator;
+use crate::priorities::Priorities;
 use crate::replay::Replay;
 use crate::run_config::RunConfig;
 use crate::trainer::{Agent, TrainError, Trainer};
@@ -140,6 +141,9 @@ impl<B: Body> Trainer<B> {
             serde_json::to_vec_pretty(&state).expect("state serialises"),
         );
         c.put("body", self.body.save_state());
+        if let Some(priorities) = &self.priorities {
+            c.put("priorities", priorities.to_bytes());
+        }
         c.put(
             "frame_stack",
             self.stack
@@ -212,6 +216,17 @@ impl<B: Body> Trainer<B> {
         }
         trainer.stack = stack;
         let get = |name: &str| c.get(name).map_err(format_error);
+        if trainer.priorities.is_some() {
+            let config = &trainer.config;
+            trainer.priorities = Some(
+                Priorities::from_bytes(
+                    get("priorities")?,
+                    config.memory.replay_capacity,
+                    config.dqn.priority_alpha,
+                )
+                .map_err(CheckpointError::Format)?,
+            );
+        }
         match &mut trainer.agent {
             Agent::Dqn(agent) => {
                 let online = load_module(agent.blank_network(device), get("online")?, "online")

@@ -104,6 +104,19 @@ pub struct DqnConfig {
     /// its state alone, and the memory is as long as the frame stack's. Needs n of 2 or more.
     /// Off in every preset; off leaves the network the paper's.
     pub recurrent: bool,
+    /// Prioritised replay's α (Schaul et al. 2016; [`crate::priorities`]; docs/DECISIONS.md,
+    /// "Prioritised replay"): transitions are drawn in proportion to their last TD error to
+    /// this power, so the few that enter new floor, whose errors are large, are learnt from
+    /// more often than the many that drive along floor the robot has covered. 0, the default
+    /// and every preset's, draws uniformly as the paper does; Schaul et al. use 0.6.
+    #[cfg_attr(feature = "openapi", schema(minimum = 0.0, maximum = 1.0))]
+    pub priority_alpha: f32,
+    /// Prioritised replay's β at the first update: each transition's squared TD error is
+    /// weighed by (N · P(i))^−β over the batch's largest such weight, which undoes the bias of
+    /// the prioritised draw in full at β = 1. It rises linearly to 1 by the run's last step,
+    /// as Schaul et al. anneal it (0.4, theirs). Read only where `priority_alpha` is above 0.
+    #[cfg_attr(feature = "openapi", schema(minimum = 0.0, maximum = 1.0))]
+    pub priority_beta: f32,
 }
 
 /// The most steps a multi-step return may take (`dqn.n_step`): Rainbow uses 3, and by 10
@@ -128,6 +141,8 @@ impl Default for DqnConfig {
             dueling: false,
             band_prediction_weight: 0.0,
             recurrent: false,
+            priority_alpha: 0.0,
+            priority_beta: 0.4,
         }
     }
 }
@@ -170,7 +185,14 @@ impl DqnConfig {
                 ),
             ));
         }
+        unit_interval("priority_alpha", self.priority_alpha)?;
+        unit_interval("priority_beta", self.priority_beta)?;
         Ok(())
+    }
+
+    /// Whether transitions are drawn by priority (`priority_alpha` above 0).
+    pub fn prioritised(&self) -> bool {
+        self.priority_alpha > 0.0
     }
 
     /// Whether the network carries the band-prediction head (`band_prediction_weight` above 0).
@@ -236,12 +258,15 @@ pub(crate) fn unit_interval(field: &str, value: f32) -> Result<(), ConfigError> 
 }
 
 /// What one update's losses were.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct DqnLosses {
     /// The TD loss (Algorithm 1, line 39).
     pub td: f32,
     /// The band head's mean squared error, before its weight; `None` without the head.
     pub band: Option<f32>,
+    /// Each transition's TD error y − Q(s, a), in batch order, for prioritised replay's new
+    /// priorities; empty for a batch without importance weights (a uniform draw).
+    pub td_errors: Vec<f32>,
 }
 
 /// The band the head predicted for each row's taken action: `[batch, actions, 80]` and
@@ -347,6 +372,15 @@ impl DqnAgent {
             )
         });
 
+        // Prioritised replay's importance weights ([`crate::priorities`]), where the batch has
+        // them: each squared error is weighed before the mean.
+        let weights = (!batch.weights.is_empty()).then(|| {
+            Tensor::<2>::from_data(
+                TensorData::new(batch.weights.clone(), [size, 1]),
+                &self.device,
+            )
+        });
+
         let parts = self.halves.parts(size);
         let split = parts.len() > 1;
         let (online, target, config) = (&self.online, &self.target, &self.config);
@@ -388,12 +422,27 @@ impl DqnAgent {
             let taken = actions.clone().narrow(0, rows.start, rows.len());
             let (q, band) = online.forward_with_band(states);
             let q_taken = q.gather(1, taken.clone().autodiff()); // [part, 1]
-            let td_loss = match config.loss {
-                TdLoss::Mse => MseLoss::new().forward(q_taken, targets, Reduction::Mean),
-                TdLoss::Huber => {
-                    HuberLossConfig::new(1.0)
-                        .init()
-                        .forward(q_taken, targets, Reduction::Mean)
+            let (td_loss, td_errors) = match &weights {
+                None => {
+                    let loss = match config.loss {
+                        TdLoss::Mse => MseLoss::new().forward(q_taken, targets, Reduction::Mean),
+                        TdLoss::Huber => HuberLossConfig::new(1.0).init().forward(
+                            q_taken,
+                            targets,
+                            Reduction::Mean,
+                        ),
+                    };
+                    (loss, Vec::new())
+                }
+                Some(weights) => {
+                    let errors = targets.clone() - q_taken.clone();
+                    let td_errors = errors.clone().into_data().try_to_vec::<f32>();
+                    let per_row = match config.loss {
+                        TdLoss::Mse => errors.powi_scalar(2),
+                        TdLoss::Huber => HuberLossConfig::new(1.0).init().forward_residuals(errors),
+                    };
+                    let loss = (per_row * part(weights).autodiff()).mean();
+                    (loss, td_errors.expect("f32 errors"))
                 }
             };
             // The band head's error on the band the taken action led to.
@@ -414,20 +463,27 @@ impl DqnAgent {
             };
             (
                 weight,
-                (td_value, band_value),
+                (td_value, band_value, td_errors),
                 GradientsParams::from_grads(loss.backward(), &online),
             )
         });
-        let td = losses.iter().map(|(weight, (td, _), _)| weight * td).sum();
+        let td = losses
+            .iter()
+            .map(|(weight, (td, _, _), _)| weight * td)
+            .sum();
         let band = losses
             .iter()
-            .map(|(weight, (_, band), _)| band.map(|band| weight * band))
+            .map(|(weight, (_, band, _), _)| band.map(|band| weight * band))
             .sum();
+        let mut td_errors = Vec::new();
         let mut grads = crate::data_parallel::weighted_sum(
             &self.online,
             losses
                 .into_iter()
-                .map(|(weight, _, grads)| (weight, grads))
+                .map(|(weight, (_, _, errors), grads)| {
+                    td_errors.extend(errors);
+                    (weight, grads)
+                })
                 .collect(),
         );
         clip_by_global_norm(&self.online, &mut grads, self.config.max_grad_norm);
@@ -440,7 +496,11 @@ impl DqnAgent {
             .step(self.config.learning_rate, online, grads);
         let target = std::mem::replace(&mut self.target, self.online.valid());
         self.target = soft_update(target, &self.online.valid(), self.config.tau);
-        DqnLosses { td, band }
+        DqnLosses {
+            td,
+            band,
+            td_errors,
+        }
     }
 
     /// Runs the updates in one pass over the whole batch (`false`) or as two halves at once

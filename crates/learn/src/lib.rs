@@ -26,6 +26,7 @@ pub mod machine;
 pub mod metrics;
 pub mod mirror;
 pub mod networks;
+pub mod priorities;
 pub mod replay;
 pub mod run_config;
 #[cfg(feature = "fs")]

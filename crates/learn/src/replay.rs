@@ -74,6 +74,10 @@ pub struct Batch {
     /// The same for s, which DDPG's actor update needs (the action it scores there is the
     /// actor's, not the stored one).
     pub forward_closed: Vec<bool>,
+    /// `[batch]` importance weights of a prioritised draw ([`crate::priorities::Draw`]), by
+    /// which each transition's squared TD error is weighed; empty for a uniform draw, whose
+    /// loss is the plain mean.
+    pub weights: Vec<f32>,
 }
 
 impl Replay {
@@ -272,7 +276,30 @@ impl Replay {
         gamma: f32,
     ) {
         assert!(!self.is_empty(), "cannot sample an empty replay");
+        let len = self.len() as u32;
+        let indices: Vec<u64> = (0..size)
+            .map(|_| {
+                let mut k = self.absolute_index(rng.below(len) as usize);
+                // A break is no move: draw again (a bounded number of times, for a memory of
+                // breaks alone, which no run reaches learning with).
+                for _ in 0..64 {
+                    if !self.is_break(k) {
+                        break;
+                    }
+                    k = self.absolute_index(rng.below(len) as usize);
+                }
+                k
+            })
+            .collect();
+        self.fill_returns(&indices, batch, steps, gamma);
+    }
+
+    /// Fills `batch` with the transitions at absolute `indices` (still stored, none a break),
+    /// with `steps`-step returns as [`Replay::sample_returns`] makes them: the batch of a draw
+    /// made elsewhere (prioritised replay, [`crate::priorities`]).
+    pub fn fill_returns(&self, indices: &[u64], batch: &mut Batch, steps: usize, gamma: f32) {
         assert!(steps >= 1, "a return takes at least one step");
+        let size = indices.len();
         let per_state = self.stack * FRAME_LEN;
         batch.states.clear();
         batch.next_states.clear();
@@ -283,18 +310,9 @@ impl Replay {
         batch.discounts.clear();
         batch.next_forward_closed.clear();
         batch.forward_closed.clear();
+        batch.weights.clear();
         batch.size = size;
-        let len = self.len() as u32;
-        for _ in 0..size {
-            let mut k = self.absolute_index(rng.below(len) as usize);
-            // A break is no move: draw again (a bounded number of times, for a memory of
-            // breaks alone, which no run reaches learning with).
-            for _ in 0..64 {
-                if !self.is_break(k) {
-                    break;
-                }
-                k = self.absolute_index(rng.below(len) as usize);
-            }
+        for &k in indices {
             let (action, reward) = self.action_reward(k);
             let (mut ret, mut discount, mut m) = (reward, gamma, 1);
             while m < steps as u64 && k + m < self.transitions() && !self.is_break(k + m) {

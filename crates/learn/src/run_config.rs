@@ -855,6 +855,19 @@ mod tests {
             dqn_of(r#"{"preset": "explore-dqn-novelty-led-n5", "dqn": {"recurrent": true}}"#)
                 .recurrent
         );
+        // Prioritised replay's exponents are from 0 to 1.
+        for bad in ["-0.1", "1.5"] {
+            assert_eq!(
+                field(&format!(r#"{{"dqn": {{"priority_alpha": {bad}}}}}"#)),
+                "dqn.priority_alpha"
+            );
+            assert_eq!(
+                field(&format!(r#"{{"dqn": {{"priority_beta": {bad}}}}}"#)),
+                "dqn.priority_beta"
+            );
+        }
+        assert!(dqn_of(r#"{"dqn": {"priority_alpha": 0.6}}"#).prioritised());
+        assert!(!dqn_of(r#"{"dqn": {"priority_beta": 0.5}}"#).prioritised());
         // Multi-step returns take 1 to 10 steps.
         assert_eq!(field(r#"{"dqn": {"n_step": 0}}"#), "dqn.n_step");
         assert_eq!(field(r#"{"dqn": {"n_step": 11}}"#), "dqn.n_step");

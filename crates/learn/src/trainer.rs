@@ -13,6 +13,7 @@ use mdrl_core::{
 use crate::ddpg::{self, DdpgAgent};
 use crate::dqn::{self, DqnAgent};
 use crate::metrics::{MetricAccumulator, MetricRecord, Snapshot, StepSample};
+use crate::priorities::Priorities;
 use crate::replay::{Batch, Replay};
 use crate::run_config::{Algorithm, RunConfig};
 
@@ -119,6 +120,9 @@ pub struct Trainer<B: Body> {
     pub(crate) body: B,
     pub(crate) agent: Agent,
     pub(crate) replay: Replay,
+    /// The replay's priorities, for a DQN drawing by priority (`dqn.priority_alpha`); `None`
+    /// for uniform draws.
+    pub(crate) priorities: Option<Priorities>,
     pub(crate) stack: FrameStack,
     pub(crate) rng: Rng,
     pub(crate) step: u64,
@@ -178,6 +182,8 @@ impl<B: Body> Trainer<B> {
             None => Replay::new(config.memory.replay_capacity, n)
                 .map_err(|e| TrainError::Config(e.within("memory")))?,
         };
+        let priorities = (config.algorithm == Algorithm::Dqn && config.dqn.prioritised())
+            .then(|| Priorities::new(config.memory.replay_capacity, config.dqn.priority_alpha));
         let mut stack = FrameStack::new(n).map_err(|e| TrainError::Config(e.within("memory")))?;
         let sensors = body.sense()?;
         let mut frame = Frame::zeros();
@@ -195,6 +201,7 @@ impl<B: Body> Trainer<B> {
             body,
             agent,
             replay,
+            priorities,
             stack,
             step: 0,
             metrics: MetricAccumulator::default(),
@@ -268,6 +275,23 @@ impl<B: Body> Trainer<B> {
     /// (`None`). Meant for watching a policy; a checkpoint does not keep it.
     pub fn set_exploration(&mut self, exploration: Option<f32>) {
         self.exploration_override = exploration.map(|e| e.clamp(0.0, 1.0));
+    }
+
+    /// Prioritised replay's β at the current step: `dqn.priority_beta` at the first update,
+    /// rising linearly to 1 at the run's last step (Schaul et al. 2016, section 3.4).
+    fn priority_beta(&self) -> f32 {
+        let start = self.config.learning_starts;
+        crate::schedule::linear_schedule(
+            self.config.dqn.priority_beta,
+            1.0,
+            self.config.steps.saturating_sub(start),
+            self.step.saturating_sub(start),
+        )
+    }
+
+    /// The replay's priorities, where the run draws by priority (`dqn.priority_alpha`).
+    pub fn priorities(&self) -> Option<&Priorities> {
+        self.priorities.as_ref()
     }
 
     /// Exploration at the current step: ε for DQN, the noise σ for DDPG.
@@ -399,6 +423,9 @@ impl<B: Body> Trainer<B> {
         self.previous_action = Some(action);
         self.stack.push(&self.frame);
         self.replay.push(stored, reward, &self.frame);
+        if let Some(priorities) = &mut self.priorities {
+            priorities.on_push(&self.replay);
+        }
         self.distance_m +=
             f64::from(((pose.x - before.x).powi(2) + (pose.y - before.y).powi(2)).sqrt());
 
@@ -413,13 +440,33 @@ impl<B: Body> Trainer<B> {
                 Agent::Dqn(_) => (self.config.dqn.n_step, self.config.dqn.gamma),
                 Agent::Ddpg(_) => (1, self.config.ddpg.gamma),
             };
-            self.replay.sample_returns(
-                &mut self.rng,
-                self.config.batch_size(),
-                &mut self.batch,
-                steps,
-                gamma,
-            );
+            // Uniform draws (the paper's), or by priority ([`crate::priorities`]), whose
+            // importance weights go with the batch.
+            let beta = self.priority_beta();
+            let drawn = match &self.priorities {
+                None => {
+                    self.replay.sample_returns(
+                        &mut self.rng,
+                        self.config.batch_size(),
+                        &mut self.batch,
+                        steps,
+                        gamma,
+                    );
+                    None
+                }
+                Some(priorities) => {
+                    let draw = priorities.draw(
+                        &mut self.rng,
+                        self.config.batch_size(),
+                        &self.replay,
+                        beta,
+                    );
+                    self.replay
+                        .fill_returns(&draw.indices, &mut self.batch, steps, gamma);
+                    self.batch.weights = draw.weights;
+                    Some(draw.indices)
+                }
+            };
             if matches!(self.agent, Agent::Dqn(_)) && self.config.dqn.mirror {
                 crate::mirror::mirror_odd_transitions(
                     &mut self.batch,
@@ -434,6 +481,9 @@ impl<B: Body> Trainer<B> {
                 Agent::Dqn(agent) => {
                     let losses = agent.learn(&mut self.batch);
                     (td_loss, band_loss) = (Some(losses.td), losses.band);
+                    if let (Some(priorities), Some(indices)) = (&mut self.priorities, drawn) {
+                        priorities.update(&indices, &losses.td_errors);
+                    }
                 }
                 Agent::Ddpg(agent) => {
                     let (critic, actor) = agent.learn(&mut self.batch);

@@ -101,11 +101,13 @@ fn set(config: &mut RunConfig, field: usize, v: f64) {
         51 => config.reward.motion_weight = f,
         52 => config.dqn.band_prediction_weight = f,
         53 => config.dqn.recurrent = v > 0.5,
+        54 => config.dqn.priority_alpha = f,
+        55 => config.dqn.priority_beta = f,
         _ => config.seed = small(v, u64::MAX as f64),
     }
 }
 
-const FIELDS: usize = 55;
+const FIELDS: usize = 57;
 
 fn run_config() -> impl Strategy<Value = RunConfig> {
     (

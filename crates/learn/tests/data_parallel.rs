@@ -66,7 +66,7 @@ fn relative_gap(a: &[f32], b: &[f32], start: &[f32]) -> f32 {
 fn dqn_after(
     split: bool,
     updates: usize,
-    (band, recurrent): (f32, bool),
+    (band, recurrent, weighted): (f32, bool, bool),
 ) -> (Vec<f32>, Vec<f32>, Vec<f32>) {
     let memory = replay(4, 300, false);
     let device = cpu_device();
@@ -86,19 +86,31 @@ fn dqn_after(
     let (mut rng, mut batch, mut losses) = (Rng::new(9), Batch::default(), Vec::new());
     for _ in 0..updates {
         memory.sample(&mut rng, 32, &mut batch);
+        if weighted {
+            // Prioritised replay's importance weights, unequal across the halves.
+            batch.weights = (0..32).map(|i| (1 + i % 4) as f32 / 4.0).collect();
+        }
         let losses_now = agent.learn(&mut batch);
         assert_eq!(losses_now.band.is_some(), band > 0.0);
+        assert_eq!(losses_now.td_errors.len(), if weighted { 32 } else { 0 });
         losses.push(losses_now.td);
         losses.extend(losses_now.band);
+        losses.extend(losses_now.td_errors);
     }
     (start, parameters(agent.online()), losses)
 }
 
 /// The paper's network, with the band head (`dqn.band_prediction_weight`), whose loss the
-/// halves also average, and recurrent (`dqn.recurrent`).
+/// halves also average, recurrent (`dqn.recurrent`), and with importance weights
+/// (`dqn.priority_alpha`), whose TD errors come back in batch order.
 #[test]
 fn a_dqn_update_in_halves_is_the_whole_batch_update() {
-    for variant in [(0.0, false), (1.0, false), (0.0, true)] {
+    for variant in [
+        (0.0, false, false),
+        (1.0, false, false),
+        (0.0, true, false),
+        (0.0, false, true),
+    ] {
         let (start, whole, whole_losses) = dqn_after(false, 3, variant);
         let (_, halves, half_losses) = dqn_after(true, 3, variant);
         let gap = relative_gap(&whole, &halves, &start);
@@ -106,7 +118,14 @@ fn a_dqn_update_in_halves_is_the_whole_batch_update() {
         // reassociating the sum changes most, moves by a visible share of a step; the band
         // head's 61,440 weights bring more of them (gaps of 0.0005 to 0.0024 over 1 to 3
         // updates where the paper's network's are 0.0007 to 0.001; the losses agree to 1e-7).
-        let bound = if variant.0 > 0.0 { 5e-3 } else { 1e-3 };
+        // Unequal importance weights leave more near-cancelling gradient components (gaps of
+        // 0.017 to 0.026 over 1 to 3 updates; with every weight 1 the gaps are the unweighted
+        // network's, bit for bit), while the TD errors they report agree to 1e-6.
+        let bound = match variant {
+            (_, _, true) => 4e-2,
+            (band, _, _) if band > 0.0 => 5e-3,
+            _ => 1e-3,
+        };
         assert!(
             gap < bound,
             "the halves' updates drift from the whole batch's: {gap} (band weight, recurrent: \

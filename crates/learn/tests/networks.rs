@@ -3,6 +3,7 @@
 use burn::module::{Module, ModuleVisitor, Param};
 use burn::prelude::*;
 use mdrl_core::{FRAME_LEN, Rng};
+use mdrl_learn::dqn::TdLoss;
 use mdrl_learn::networks::{ActorConfig, CriticConfig, DqnNetConfig};
 use mdrl_learn::soft_update::soft_update;
 use mdrl_learn::{Batch, DqnAgent, DqnConfig, cpu_device};
@@ -106,6 +107,7 @@ fn a_dqn_update_moves_q_toward_its_target() {
         discounts: Vec::new(),
         next_forward_closed: Vec::new(),
         forward_closed: Vec::new(),
+        weights: Vec::new(),
     };
     let q_taken = |agent: &DqnAgent| -> Vec<f32> {
         (0..4)
@@ -154,6 +156,7 @@ fn a_dqn_update_bootstraps_with_each_transitions_own_discount() {
         discounts,
         next_forward_closed: Vec::new(),
         forward_closed: Vec::new(),
+        weights: Vec::new(),
     };
     let q_after_one_update = |gamma: f32, discounts: Vec<f32>| -> Vec<[f32; 3]> {
         let config = DqnConfig {
@@ -202,6 +205,7 @@ fn a_ddpg_update_changes_both_actor_and_critic() {
         discounts: Vec::new(),
         next_forward_closed: Vec::new(),
         forward_closed: Vec::new(),
+        weights: Vec::new(),
     };
     let (critic_loss, actor_loss) = agent.learn(&mut batch);
     assert!(critic_loss.is_finite() && actor_loss.is_finite());
@@ -251,6 +255,7 @@ fn double_dqn_values_the_online_networks_choice_with_the_target_network() {
         discounts: Vec::new(),
         next_forward_closed: Vec::new(),
         forward_closed: Vec::new(),
+        weights: Vec::new(),
     };
     for double in [false, true] {
         let config = DqnConfig {
@@ -309,6 +314,7 @@ fn the_band_loss_is_the_taken_actions_error_on_the_next_band_and_falls() {
         discounts: Vec::new(),
         next_forward_closed: Vec::new(),
         forward_closed: Vec::new(),
+        weights: Vec::new(),
     };
     // By hand: the head's 80 outputs for the taken action against s′'s first row.
     let band_error = |agent: &DqnAgent| -> f32 {
@@ -360,4 +366,78 @@ fn the_band_loss_is_the_taken_actions_error_on_the_next_band_and_falls() {
     );
     assert!(!plain.online().predicts_band());
     assert_eq!(plain.learn(&mut batch.clone()).band, None);
+}
+
+/// Prioritised replay's importance weights (`dqn.priority_alpha`): the update reports each
+/// transition's TD error y − Q(s, a), and its loss is the weighted mean of their squares (or of
+/// their Huber losses), as computed here by hand from the Q values before the update.
+#[test]
+fn a_weighted_batch_reports_its_td_errors_and_weighs_their_squares() {
+    let device = cpu_device();
+    let n = 1;
+    let states: Vec<f32> = {
+        let mut rng = Rng::new(21);
+        (0..4 * n * FRAME_LEN).map(|_| rng.next_f32()).collect()
+    };
+    let rewards = vec![0.5, -2.0, 3.0, 1.5];
+    let weights = vec![1.0, 0.25, 0.5, 0.75];
+    // With γ = 0 each target is its reward.
+    let batch = Batch {
+        states: states.clone(),
+        next_states: states.clone(),
+        actions: vec![[0.0, 0.0], [1.0, 0.0], [2.0, 0.0], [2.0, 0.0]],
+        rewards: rewards.clone(),
+        size: 4,
+        weights: weights.clone(),
+        ..Batch::default()
+    };
+    for loss in [TdLoss::Mse, TdLoss::Huber] {
+        let mut agent = DqnAgent::new(
+            DqnConfig {
+                gamma: 0.0,
+                batch_size: 4,
+                loss,
+                ..DqnConfig::default()
+            },
+            n,
+            &device,
+            &mut Rng::new(4),
+        );
+        let errors: Vec<f32> = (0..4)
+            .map(|b| {
+                let q = agent.q_values(&states[b * FRAME_LEN..(b + 1) * FRAME_LEN]);
+                rewards[b] - q[batch.actions[b][0] as usize]
+            })
+            .collect();
+        let per_row = |e: f32| match loss {
+            TdLoss::Mse => e * e,
+            TdLoss::Huber if e.abs() <= 1.0 => 0.5 * e * e,
+            TdLoss::Huber => e.abs() - 0.5,
+        };
+        let expected: f32 = errors
+            .iter()
+            .zip(&weights)
+            .map(|(&e, &w)| w * per_row(e))
+            .sum::<f32>()
+            / 4.0;
+        let losses = agent.learn(&mut batch.clone());
+        for (reported, mine) in losses.td_errors.iter().zip(&errors) {
+            assert!(
+                (reported - mine).abs() < 1e-5,
+                "{loss:?}: {reported} against {mine}"
+            );
+        }
+        assert_eq!(losses.td_errors.len(), 4);
+        assert!(
+            (losses.td - expected).abs() < 1e-5 * expected.max(1.0),
+            "{loss:?}: loss {} against the weighted mean {expected}",
+            losses.td
+        );
+        // Without weights the batch's loss is the plain mean and no errors come back.
+        let plain = agent.learn(&mut Batch {
+            weights: Vec::new(),
+            ..batch.clone()
+        });
+        assert!(plain.td_errors.is_empty());
+    }
 }

@@ -274,6 +274,54 @@ fn a_resumed_run_with_a_recurrent_network_continues_exactly() {
     resumes_exactly(config);
 }
 
+/// Prioritised replay's priorities travel in the checkpoint: without them the resumed run
+/// would draw other transitions than the straight run from step 150 on.
+#[test]
+fn a_resumed_run_with_prioritised_replay_continues_exactly() {
+    let mut config = small("explore-dqn-novelty-led-n1", "simple");
+    config.dqn.priority_alpha = 0.6;
+    resumes_exactly(config);
+}
+
+/// Prioritised replay changes which transitions are learnt from, and its priorities follow
+/// the TD errors: after a run every stored move has one (a break none), and they differ.
+#[test]
+fn prioritised_replay_changes_what_is_learnt_and_keeps_a_priority_per_move() {
+    let device = cpu_device();
+    let run = |alpha: f32| {
+        let mut config = small("explore-dqn-novelty-led-n1", "simple");
+        config.dqn.priority_alpha = alpha;
+        (config.steps, config.learning_starts, config.train_every) = (90, 50, 1);
+        let mut trainer = Trainer::new(config, body("simple", 5), &device).unwrap();
+        let mut losses = Vec::new();
+        while !trainer.is_finished() {
+            losses.extend(trainer.step(0.0).unwrap().td_loss);
+        }
+        let priorities: Vec<f64> = trainer
+            .priorities()
+            .map(|p| {
+                (0..trainer.replay().transitions())
+                    .map(|k| p.priority(k))
+                    .collect()
+            })
+            .unwrap_or_default();
+        (losses, priorities)
+    };
+    let (uniform, none) = run(0.0);
+    let (prioritised, priorities) = run(0.6);
+    assert!(none.is_empty(), "a uniform run keeps no priorities");
+    assert_eq!(uniform.len(), prioritised.len());
+    assert_ne!(uniform, prioritised, "the draws, and so the losses, differ");
+    assert_eq!(priorities.len(), 90);
+    assert!(priorities.iter().all(|&p| p > 0.0), "{priorities:?}");
+    let distinct: std::collections::BTreeSet<u64> =
+        priorities.iter().map(|p| p.to_bits()).collect();
+    assert!(
+        distinct.len() > 20,
+        "updates set priorities from the TD errors: {distinct:?}"
+    );
+}
+
 #[test]
 fn mirror_augmentation_changes_what_is_learnt_and_nothing_before_learning_starts() {
     let device = cpu_device();
