@@ -339,6 +339,10 @@ impl<B: Body> Trainer<B> {
             .expect("the run's memory size was checked when it started");
         self.stack.push(&self.frame);
         self.replay.push_break(&self.frame);
+        // The break's slot held a move's priority until now; it must never be drawn.
+        if let Some(priorities) = &mut self.priorities {
+            priorities.on_push(&self.replay);
+        }
         self.previous_action = None;
         self.held_turn = None;
         self.committed_turn = None;

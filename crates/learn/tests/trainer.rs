@@ -901,6 +901,30 @@ fn a_gradient_norm_bound_holds_the_network_back() {
     );
 }
 
+/// With prioritised replay, a break stored where the ring has wrapped takes over a slot whose
+/// move had a priority: the break's must be 0, or it would be drawn and its NaN action learnt.
+#[test]
+fn a_break_in_a_prioritised_replay_is_never_drawn() {
+    let device = cpu_device();
+    let mut config = small("explore-dqn-novelty-led-n1", "simple");
+    (config.steps, config.learning_starts, config.train_every) = (200, 20, 1);
+    config.memory.replay_capacity = 60;
+    config.dqn.priority_alpha = 0.6;
+    let mut trainer = Trainer::new(config, body("simple", 8), &device).unwrap();
+    for _ in 0..100 {
+        trainer.step(0.0).unwrap();
+    }
+    trainer.restart_stream().unwrap();
+    let newest = trainer.replay().transitions() - 1;
+    let priorities = trainer.priorities().expect("a prioritised run");
+    assert_eq!(priorities.priority(newest), 0.0, "the break is not drawn");
+    assert!(priorities.priority(newest - 1) > 0.0);
+    while !trainer.is_finished() {
+        let report = trainer.step(0.0).unwrap();
+        assert!(report.td_loss.is_none_or(f32::is_finite), "{report:?}");
+    }
+}
+
 #[test]
 fn a_restarted_stream_starts_a_fresh_memory_and_learns_on_without_crossing_the_break() {
     let device = cpu_device();
