@@ -284,7 +284,7 @@ fn a_resumed_run_with_prioritised_replay_continues_exactly() {
 }
 
 /// Prioritised replay changes which transitions are learnt from, and its priorities follow
-/// the TD errors: after a run every stored move has one (a break none), and they differ.
+/// the TD errors: after a run every stored move has one above 0, and they differ.
 #[test]
 fn prioritised_replay_changes_what_is_learnt_and_keeps_a_priority_per_move() {
     let device = cpu_device();
