@@ -86,8 +86,12 @@ impl Priorities {
     /// push; the slot's old transition has just fallen out with its priority.
     pub fn on_push(&mut self, replay: &Replay) {
         let k = replay.transitions() - 1;
-        let is_break = replay.action_reward(k).0[0].is_nan();
-        self.set(k, if is_break { 0.0 } else { self.max_priority });
+        let value = if replay.is_break(k) {
+            0.0
+        } else {
+            self.max_priority
+        };
+        self.set(k, value);
     }
 
     /// Sets each drawn transition's priority from its new TD error, (|δ| + ε)^α.
@@ -132,15 +136,15 @@ impl Priorities {
         assert!(total > 0.0, "no drawable transition in the replay");
         let share = total / size as f64;
         let stored = replay.len() as f64;
-        let oldest = replay.absolute_index(0);
+        let oldest_slot = self.slot(replay.absolute_index(0));
         let mut draw = Draw::default();
         let mut chances = Vec::with_capacity(size);
         for j in 0..size {
             let mass = (j as f64 + f64::from(rng.next_f32())) * share;
             let slot = self.find(mass.min(total));
-            // The absolute index of the transition in `slot`: the one at or after the oldest.
-            let k = oldest + ((slot + self.capacity - self.slot(oldest)) % self.capacity) as u64;
-            draw.indices.push(k);
+            // The transition in `slot` is the replay's i-th oldest, counted from the oldest's.
+            let i = (slot + self.capacity - oldest_slot) % self.capacity;
+            draw.indices.push(replay.absolute_index(i));
             chances.push(self.tree[self.leaves + slot] / total);
         }
         // (N · P)^−β, divided by the batch's largest: the rarest draw's weight is 1.

@@ -197,7 +197,7 @@ impl Replay {
     }
 
     /// Whether absolute transition `k` is a break, not a move (false once it has fallen out).
-    fn is_break(&self, k: u64) -> bool {
+    pub fn is_break(&self, k: u64) -> bool {
         k >= self.oldest() && k < self.transitions() && self.action_reward(k).0[0].is_nan()
     }
 

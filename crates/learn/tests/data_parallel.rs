@@ -128,8 +128,8 @@ fn a_dqn_update_in_halves_is_the_whole_batch_update() {
         };
         assert!(
             gap < bound,
-            "the halves' updates drift from the whole batch's: {gap} (band weight, recurrent: \
-             {variant:?})"
+            "the halves' updates drift from the whole batch's: {gap} (band weight, recurrent, \
+             weighted: {variant:?})"
         );
         assert_eq!(whole_losses.len(), half_losses.len());
         for (a, b) in whole_losses.iter().zip(&half_losses) {
