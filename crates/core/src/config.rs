@@ -206,6 +206,13 @@ pub struct FusionConfig {
     /// band, at most [`MAX_VISIT_ROWS`] in all.
     #[cfg_attr(feature = "openapi", schema(minimum = 0, maximum = 15))]
     pub frontier_rows: usize,
+    /// Rows below the frontier band that show the direction of a frontier planner's path: where
+    /// a breadth-first search over the floor the camera has shown open would steer next, to the
+    /// uncovered floor the body can reach soonest (the planner band of `crate::planner_band`;
+    /// our extension, 0 = off in every preset; docs/DECISIONS.md, "The planner band"). With
+    /// the visit and frontier bands, at most [`MAX_VISIT_ROWS`] in all.
+    #[cfg_attr(feature = "openapi", schema(minimum = 0, maximum = 15))]
+    pub planner_rows: usize,
     /// Show each column's clearance, not the camera's depth, where it is nearer: how far a
     /// disc of this radius (metres) could drive from the body's centre along the column
     /// before touching what the camera's level row and the IR sensors see, so that a gap
@@ -231,6 +238,7 @@ impl Default for FusionConfig {
             no_reading_as_far: false,
             visit_rows: 0,
             frontier_rows: 0,
+            planner_rows: 0,
             clearance_radius_m: 0.0,
             clearance_in_bands: false,
         }
@@ -285,13 +293,28 @@ impl FusionConfig {
                 ),
             ));
         }
+        let above = self.visit_rows + self.frontier_rows;
+        if self.planner_rows > MAX_VISIT_ROWS - above {
+            return Err(ConfigError::new(
+                "planner_rows",
+                format!(
+                    "with visit_rows {} and frontier_rows {} may be from 0 to {} (the three bands take at most {MAX_VISIT_ROWS} rows, a quarter of the image), got {}",
+                    self.visit_rows,
+                    self.frontier_rows,
+                    MAX_VISIT_ROWS - above,
+                    self.planner_rows
+                ),
+            ));
+        }
         Ok(())
     }
 
-    /// The rows at the top of the frame that the visit and frontier bands take, where the
-    /// frame shows no depth.
+    /// The rows at the top of the frame that the visit, frontier and planner bands take,
+    /// where the frame shows no depth.
     pub fn overlay_rows(&self) -> usize {
-        self.visit_rows.saturating_add(self.frontier_rows)
+        self.visit_rows
+            .saturating_add(self.frontier_rows)
+            .saturating_add(self.planner_rows)
     }
 }
 
@@ -627,6 +650,20 @@ mod tests {
             ..FusionConfig::default()
         };
         assert_eq!(fusion.validate().unwrap_err().field, "band_columns");
+        // The three bands share a quarter of the image: 8 + 4 + 3 rows fit, 8 + 4 + 4 do not.
+        let bands = |planner_rows| FusionConfig {
+            visit_rows: 8,
+            frontier_rows: 4,
+            planner_rows,
+            ..FusionConfig::default()
+        };
+        assert!(bands(3).validate().is_ok());
+        assert_eq!(bands(4).validate().unwrap_err().field, "planner_rows");
+        assert_eq!(
+            bands(usize::MAX).validate().unwrap_err().field,
+            "planner_rows"
+        );
+        assert_eq!(bands(3).overlay_rows(), MAX_VISIT_ROWS);
         let camera = CameraConfig {
             min_range_m: 6.0,
             ..CameraConfig::default()

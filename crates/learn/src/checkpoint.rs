@@ -8,7 +8,8 @@ use burn::optim::ModuleOptimizer;
 use burn::prelude::Device;
 use burn::tensor::Bytes;
 use mdrl_core::{
-    Action, Body, DiscreteAction, FRAME_LEN, Frame, FrameStack, NoveltyMemory, Rng, SeenFloor,
+    Action, Body, DiscreteAction, FRAME_LEN, Frame, FrameStack, FrontierPlanner, NoveltyMemory,
+    Rng, SeenFloor,
 };
 use serde::{Deserialize, Serialize};
 
@@ -42,6 +43,9 @@ struct TrainerState {
     /// Absent in checkpoints written before the frontier band existed (it was off there).
     #[serde(default)]
     seen: SeenFloor,
+    /// Absent in checkpoints written before the planner band existed (it was off there).
+    #[serde(default)]
+    planner: FrontierPlanner,
     /// Absent in checkpoints written before the reversal penalty existed.
     #[serde(default)]
     previous_action: Option<Action>,
@@ -132,6 +136,7 @@ impl<B: Body> Trainer<B> {
             learning: self.learning,
             novelty: self.novelty.clone(),
             seen: self.seen.clone(),
+            planner: self.planner.clone(),
             previous_action: self.previous_action,
             held_turn: self.held_turn,
             committed_turn: self.committed_turn,
@@ -258,6 +263,7 @@ impl<B: Body> Trainer<B> {
         trainer.learning = state.learning;
         trainer.novelty = state.novelty;
         trainer.seen = state.seen;
+        trainer.planner = state.planner;
         trainer.previous_action = state.previous_action;
         trainer.held_turn = state.held_turn;
         trainer.committed_turn = state.committed_turn;

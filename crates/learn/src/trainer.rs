@@ -6,8 +6,8 @@
 use burn::prelude::Device;
 use mdrl_core::{
     Action, Body, BodyError, BodyErrorKind, ConfigError, ContinuousAction, DiscreteAction,
-    FRAME_LEN, Frame, FrameStack, NoveltyMemory, Pose, Rng, SeenFloor, frontier_band,
-    frontier_progress, fusion, reversal_penalty, reward, visit_band,
+    FRAME_LEN, Frame, FrameStack, FrontierPlanner, NoveltyMemory, Pose, Rng, SeenFloor,
+    frontier_band, frontier_progress, fusion, planner_band, reversal_penalty, reward, visit_band,
 };
 
 use crate::ddpg::{self, DdpgAgent};
@@ -133,6 +133,8 @@ pub struct Trainer<B: Body> {
     pub(crate) novelty: NoveltyMemory,
     /// The floor the camera has seen open, for the frontier band (empty when it is off).
     pub(crate) seen: SeenFloor,
+    /// The frontier planner's memory and target, for the planner band (empty when it is off).
+    pub(crate) planner: FrontierPlanner,
     /// The last step's action, for the reversal penalty.
     pub(crate) previous_action: Option<Action>,
     /// A turn being held (`actions.turn_hold_steps`) and the steps it still has to run.
@@ -189,8 +191,14 @@ impl<B: Body> Trainer<B> {
         let mut frame = Frame::zeros();
         let novelty = NoveltyMemory::default();
         let mut seen = SeenFloor::default();
+        let mut planner = FrontierPlanner::new();
         let pose = body.pose();
-        fuse_with_visits(&sensors, pose, &novelty, &mut seen, 0, &config, &mut frame);
+        let memories = Memories {
+            novelty: &novelty,
+            seen: &mut seen,
+            planner: &mut planner,
+        };
+        fuse_with_visits(&sensors, pose, false, memories, 0, &config, &mut frame);
         stack.push(&frame);
         if fresh {
             replay.push_first_frame(&frame);
@@ -209,6 +217,7 @@ impl<B: Body> Trainer<B> {
             learning: true,
             novelty,
             seen,
+            planner,
             previous_action: None,
             held_turn: None,
             committed_turn: None,
@@ -326,11 +335,16 @@ impl<B: Body> Trainer<B> {
     pub fn restart_stream(&mut self) -> Result<(), BodyError> {
         let sensors = self.body.sense()?;
         let pose = self.body.pose();
+        let memories = Memories {
+            novelty: &self.novelty,
+            seen: &mut self.seen,
+            planner: &mut self.planner,
+        };
         fuse_with_visits(
             &sensors,
             pose,
-            &self.novelty,
-            &mut self.seen,
+            false,
+            memories,
             self.step,
             &self.config,
             &mut self.frame,
@@ -409,11 +423,16 @@ impl<B: Body> Trainer<B> {
             || fusion.overlay_rows() > 0)
             && self.novelty.enter(pose, self.step, rewards);
         let novelty_bonus = if novel { rewards.novelty_bonus } else { 0.0 };
+        let memories = Memories {
+            novelty: &self.novelty,
+            seen: &mut self.seen,
+            planner: &mut self.planner,
+        };
         fuse_with_visits(
             &sensors,
             pose,
-            &self.novelty,
-            &mut self.seen,
+            collided,
+            memories,
             self.step,
             &self.config,
             &mut self.frame,
@@ -603,25 +622,45 @@ fn next_commitment(
     }
 }
 
+/// The memories the bands of the fused frame are drawn from: the cells visited (the visit and
+/// frontier bands), the floor seen open (the frontier band) and the frontier planner's (the
+/// planner band).
+struct Memories<'a> {
+    novelty: &'a NoveltyMemory,
+    seen: &'a mut SeenFloor,
+    planner: &'a mut FrontierPlanner,
+}
+
 /// The fused frame of `sensors` (paper Algorithm 1) with the visit band
-/// (`mdrl_core::visit_band`) and the frontier band (`mdrl_core::frontier_band`) drawn over its
-/// top rows when the run has them, for a body at `pose` after step `step`. The frontier band's
-/// memory of seen floor takes in what `sensors` show first.
+/// (`mdrl_core::visit_band`), the frontier band (`mdrl_core::frontier_band`) and the planner
+/// band (`mdrl_core::planner_band`) drawn over its top rows when the run has them, for a body at
+/// `pose` after step `step` whose last move `collided` or not. The memories of seen floor and
+/// the planner's take in what `sensors` show first.
 fn fuse_with_visits(
     sensors: &mdrl_core::RawSensors,
     pose: Pose,
-    novelty: &NoveltyMemory,
-    seen: &mut SeenFloor,
+    collided: bool,
+    memories: Memories<'_>,
     step: u64,
     config: &RunConfig,
     frame: &mut Frame,
 ) {
     let (fusion, reward) = (&config.fusion, &config.reward);
+    let Memories {
+        novelty,
+        seen,
+        planner,
+    } = memories;
     fusion::fuse_into(sensors, fusion, frame);
     visit_band::draw(frame, sensors, pose, novelty, step, fusion, reward);
     // The seen floor is kept when the frontier band shows it or the progress pays for it.
     if fusion.frontier_rows > 0 || reward.frontier_progress > 0.0 {
         seen.see(sensors, pose, fusion, reward);
         frontier_band::draw(frame, pose, seen, novelty, step, fusion, reward);
+    }
+    // The planner plans only for its band.
+    if fusion.planner_rows > 0 {
+        let bearing = planner.observe(sensors, pose, collided);
+        planner_band::draw(frame, bearing, fusion);
     }
 }

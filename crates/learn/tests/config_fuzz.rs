@@ -103,11 +103,12 @@ fn set(config: &mut RunConfig, field: usize, v: f64) {
         53 => config.dqn.recurrent = v > 0.5,
         54 => config.dqn.priority_alpha = f,
         55 => config.dqn.priority_beta = f,
+        56 => config.fusion.planner_rows = small(v, 100.0) as usize,
         _ => config.seed = small(v, u64::MAX as f64),
     }
 }
 
-const FIELDS: usize = 57;
+const FIELDS: usize = 58;
 
 fn run_config() -> impl Strategy<Value = RunConfig> {
     (

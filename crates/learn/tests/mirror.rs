@@ -64,6 +64,7 @@ fn sensing_fusion() -> mdrl_core::FusionConfig {
     mdrl_core::FusionConfig {
         visit_rows: 0,
         frontier_rows: 0,
+        planner_rows: 0,
         ..RunConfig::preset("explore-dqn-novelty-led-n1")
             .unwrap()
             .fusion

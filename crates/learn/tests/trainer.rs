@@ -228,6 +228,63 @@ fn the_frontier_band_takes_the_rows_below_the_visit_band_and_shows_floor_out_of_
 }
 
 #[test]
+fn a_resumed_run_with_the_planner_band_continues_exactly() {
+    // The band is drawn from the planner's memory of seen and covered floor and its target:
+    // the checkpoint must carry them, or the resumed run's frames differ from the straight
+    // run's.
+    let mut config = small("explore-dqn-novelty-led-n1", "simple");
+    config.fusion.planner_rows = 4;
+    resumes_exactly(config);
+}
+
+#[test]
+fn the_planner_band_takes_the_rows_below_the_visit_band_and_points_beyond_the_view() {
+    // Two drives of the same random actions, with and without the planner band: the visit
+    // band above it and the depth below it agree, its rows repeat one row, lit around a single
+    // column when there is a waypoint, and the waypoint is at times beside or behind the body,
+    // where the camera cannot see.
+    let drive = |rows: usize| random_drive_states(|config| config.fusion.planner_rows = rows);
+    let (with, without) = (drive(4), drive(0));
+    let width = mdrl_core::FRAME_WIDTH;
+    let (top, bottom) = (8 * width, 12 * width);
+    let mut lit = 0;
+    let mut out_of_view = 0;
+    let mut columns = std::collections::BTreeSet::new();
+    for (w, p) in with.iter().zip(&without) {
+        assert_eq!(w[..top], p[..top], "the visit band is the same");
+        assert_eq!(w[bottom..], p[bottom..], "the depth below is the same");
+        let band = &w[top..bottom];
+        for row in band.chunks_exact(width) {
+            assert_eq!(row, &band[..width]);
+        }
+        let brightest = band[..width].iter().filter(|&&v| v == 1.0).count();
+        let shown = band[..width].iter().filter(|&&v| v > 0.0).count();
+        if brightest == 0 {
+            assert_eq!(
+                shown,
+                0,
+                "nothing lit without a waypoint: {:?}",
+                &band[..width]
+            );
+            continue;
+        }
+        assert_eq!((brightest, shown), (1, 7), "{:?}", &band[..width]);
+        let column = band[..width].iter().position(|&v| v == 1.0).unwrap();
+        lit += 1;
+        columns.insert(column);
+        // The camera sees ±29°: columns 0 to 30 and 49 to 79 look more than 45° off the
+        // heading.
+        out_of_view += usize::from(!(31..49).contains(&column));
+    }
+    assert!(lit > 250, "a waypoint is shown: {lit} of 301 states");
+    assert!(columns.len() > 10, "it follows the drive: {columns:?}");
+    assert!(
+        out_of_view > 20,
+        "it points beside and behind the body: {out_of_view} of {lit} states"
+    );
+}
+
+#[test]
 fn a_resumed_run_with_frontier_progress_continues_exactly() {
     // The progress is measured on the floor seen and the cells visited, with no band drawn:
     // the checkpoint must carry both for the resumed run's rewards to be the straight run's.
