@@ -372,6 +372,15 @@ pub struct RewardConfig {
     /// way (docs/DECISIONS.md, "Progress towards new floor"). 0 in the paper's reward.
     #[cfg_attr(feature = "openapi", schema(minimum = 0.0))]
     pub frontier_progress: f32,
+    /// Paid per metre a step drives the body in the direction of the frontier planner's
+    /// waypoint as the state it acted on showed it (`crate::frontier_planner`, the direction
+    /// the planner band draws), charged per metre driven away from it; nothing where the
+    /// planner had nowhere to go. At 20, a Forward step (0.05 m) straight at the waypoint earns
+    /// 1, as much as eq. 6 pays for Forward. The planner band shows where new floor can be
+    /// reached, and a network that was paid only for new floor did not follow it
+    /// (docs/DECISIONS.md, "Following the planner"). 0 in every preset.
+    #[cfg_attr(feature = "openapi", schema(minimum = 0.0))]
+    pub planner_heading: f32,
 }
 
 impl Default for RewardConfig {
@@ -386,6 +395,7 @@ impl Default for RewardConfig {
             novelty_window_steps: 0,
             reversal_penalty: 0.0,
             frontier_progress: 0.0,
+            planner_heading: 0.0,
         }
     }
 }
@@ -400,6 +410,7 @@ impl RewardConfig {
         non_negative("novelty_bonus", self.novelty_bonus)?;
         non_negative("reversal_penalty", self.reversal_penalty)?;
         non_negative("frontier_progress", self.frontier_progress)?;
+        non_negative("planner_heading", self.planner_heading)?;
         positive("novelty_cell_m", self.novelty_cell_m)?;
         if self.novelty_cell_m < 0.01 {
             return Err(ConfigError::new(
@@ -679,6 +690,11 @@ mod tests {
             ..RewardConfig::default()
         };
         assert_eq!(reward.validate().unwrap_err().field, "motion_weight");
+        let reward = RewardConfig {
+            planner_heading: f32::INFINITY,
+            ..RewardConfig::default()
+        };
+        assert_eq!(reward.validate().unwrap_err().field, "planner_heading");
     }
 
     #[test]

@@ -2,6 +2,7 @@
 
 use crate::action::Action;
 use crate::config::RewardConfig;
+use crate::kinematics::Pose;
 
 /// `R = (s_left + s_centre + s_right) + w (A_forward − A_turning)`, ranges scaled to [0, 1],
 /// `w` the config's `motion_weight` (1 in the paper's reward).
@@ -50,6 +51,25 @@ pub fn reversal_penalty(previous: Option<Action>, action: Action, config: &Rewar
 /// driving back and forth earns nothing.
 pub fn frontier_progress(before_m: f32, after_m: f32, config: &RewardConfig) -> f32 {
     config.frontier_progress * (before_m - after_m)
+}
+
+/// The planner heading reward of a step that took the body from `before` to `after`, when the
+/// state it acted on showed the frontier planner's waypoint at `bearing` radians from the
+/// heading at `before` (`crate::frontier_planner`): `planner_heading` × the step's displacement
+/// along the waypoint's direction, metres, negative for a step away, 0 without a waypoint (our
+/// extension, 0 in the paper's reward). A turn in place moves the body's centre by nothing and
+/// earns nothing; a blocked move, by as little as it moved.
+pub fn planner_heading(
+    before: Pose,
+    after: Pose,
+    bearing: Option<f32>,
+    config: &RewardConfig,
+) -> f32 {
+    let Some(bearing) = bearing else {
+        return 0.0;
+    };
+    let (sin, cos) = (before.yaw + bearing).sin_cos();
+    config.planner_heading * ((after.x - before.x) * cos + (after.y - before.y) * sin)
 }
 
 #[cfg(test)]
@@ -183,5 +203,35 @@ mod tests {
             &penalised,
         );
         assert!((hit - 0.5).abs() < 1e-6);
+    }
+
+    #[test]
+    fn the_planner_heading_pays_the_move_along_the_waypoint_direction() {
+        let config = RewardConfig {
+            planner_heading: 20.0,
+            ..RewardConfig::default()
+        };
+        let before = Pose::new(1.0, 2.0, std::f32::consts::FRAC_PI_2);
+        // Forward 0.05 m, heading north.
+        let forward = Pose::new(1.0, 2.05, std::f32::consts::FRAC_PI_2);
+        let paid = |bearing| planner_heading(before, forward, bearing, &config);
+        assert!((paid(Some(0.0)) - 1.0).abs() < 1e-5, "straight at it");
+        assert!(
+            (paid(Some(std::f32::consts::PI)) + 1.0).abs() < 1e-5,
+            "straight away"
+        );
+        // 60° to the left of the heading: half the move is towards it.
+        assert!((paid(Some(std::f32::consts::FRAC_PI_3)) - 0.5).abs() < 1e-5);
+        assert!(
+            paid(Some(std::f32::consts::FRAC_PI_2)).abs() < 1e-5,
+            "across it"
+        );
+        assert_eq!(paid(None), 0.0, "nowhere to go");
+        // A turn in place earns nothing, whatever the bearing.
+        let turned = Pose::new(1.0, 2.0, 2.0);
+        assert_eq!(planner_heading(before, turned, Some(0.3), &config), 0.0);
+        // Off, nothing.
+        let off = RewardConfig::default();
+        assert_eq!(planner_heading(before, forward, Some(0.0), &off), 0.0);
     }
 }

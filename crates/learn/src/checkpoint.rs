@@ -46,6 +46,9 @@ struct TrainerState {
     /// Absent in checkpoints written before the planner band existed (it was off there).
     #[serde(default)]
     planner: FrontierPlanner,
+    /// Absent in checkpoints written before the planner heading reward existed.
+    #[serde(default)]
+    planner_bearing: Option<f32>,
     /// Absent in checkpoints written before the reversal penalty existed.
     #[serde(default)]
     previous_action: Option<Action>,
@@ -137,6 +140,7 @@ impl<B: Body> Trainer<B> {
             novelty: self.novelty.clone(),
             seen: self.seen.clone(),
             planner: self.planner.clone(),
+            planner_bearing: self.planner_bearing,
             previous_action: self.previous_action,
             held_turn: self.held_turn,
             committed_turn: self.committed_turn,
@@ -264,6 +268,7 @@ impl<B: Body> Trainer<B> {
         trainer.novelty = state.novelty;
         trainer.seen = state.seen;
         trainer.planner = state.planner;
+        trainer.planner_bearing = state.planner_bearing;
         trainer.previous_action = state.previous_action;
         trainer.held_turn = state.held_turn;
         trainer.committed_turn = state.committed_turn;

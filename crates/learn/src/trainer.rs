@@ -7,7 +7,8 @@ use burn::prelude::Device;
 use mdrl_core::{
     Action, Body, BodyError, BodyErrorKind, ConfigError, ContinuousAction, DiscreteAction,
     FRAME_LEN, Frame, FrameStack, FrontierPlanner, NoveltyMemory, Pose, Rng, SeenFloor,
-    frontier_band, frontier_progress, fusion, planner_band, reversal_penalty, reward, visit_band,
+    frontier_band, frontier_progress, fusion, planner_band, planner_heading, reversal_penalty,
+    reward, visit_band,
 };
 
 use crate::ddpg::{self, DdpgAgent};
@@ -135,6 +136,9 @@ pub struct Trainer<B: Body> {
     pub(crate) seen: SeenFloor,
     /// The frontier planner's memory and target, for the planner band (empty when it is off).
     pub(crate) planner: FrontierPlanner,
+    /// The planner's waypoint bearing as the current state shows it, for the planner heading
+    /// reward (`None` when the planner is off or had nowhere to go).
+    pub(crate) planner_bearing: Option<f32>,
     /// The last step's action, for the reversal penalty.
     pub(crate) previous_action: Option<Action>,
     /// A turn being held (`actions.turn_hold_steps`) and the steps it still has to run.
@@ -198,7 +202,8 @@ impl<B: Body> Trainer<B> {
             seen: &mut seen,
             planner: &mut planner,
         };
-        fuse_with_visits(&sensors, pose, false, memories, 0, &config, &mut frame);
+        let planner_bearing =
+            fuse_with_visits(&sensors, pose, false, memories, 0, &config, &mut frame);
         stack.push(&frame);
         if fresh {
             replay.push_first_frame(&frame);
@@ -218,6 +223,7 @@ impl<B: Body> Trainer<B> {
             novelty,
             seen,
             planner,
+            planner_bearing,
             previous_action: None,
             held_turn: None,
             committed_turn: None,
@@ -340,7 +346,7 @@ impl<B: Body> Trainer<B> {
             seen: &mut self.seen,
             planner: &mut self.planner,
         };
-        fuse_with_visits(
+        self.planner_bearing = fuse_with_visits(
             &sensors,
             pose,
             false,
@@ -428,7 +434,9 @@ impl<B: Body> Trainer<B> {
             seen: &mut self.seen,
             planner: &mut self.planner,
         };
-        fuse_with_visits(
+        // Along the waypoint s_t showed, before this step's view moves it.
+        let heading = planner_heading(before, pose, self.planner_bearing, rewards);
+        self.planner_bearing = fuse_with_visits(
             &sensors,
             pose,
             collided,
@@ -437,11 +445,12 @@ impl<B: Body> Trainer<B> {
             &self.config,
             &mut self.frame,
         );
-        // Eq. 6, plus the novelty bonus, the frontier progress and the reversal penalty when
-        // the run turns them on (all 0 in the paper's reward).
+        // Eq. 6, plus the novelty bonus, the frontier progress, the planner heading and the
+        // reversal penalty when the run turns them on (all 0 in the paper's reward).
         let reward = reward(sensors.ranges, action, collided, &self.config.reward)
             + novelty_bonus
             + progress
+            + heading
             - reversal_penalty(self.previous_action, action, &self.config.reward);
         self.previous_action = Some(action);
         self.stack.push(&self.frame);
@@ -635,7 +644,8 @@ struct Memories<'a> {
 /// (`mdrl_core::visit_band`), the frontier band (`mdrl_core::frontier_band`) and the planner
 /// band (`mdrl_core::planner_band`) drawn over its top rows when the run has them, for a body at
 /// `pose` after step `step` whose last move `collided` or not. The memories of seen floor and
-/// the planner's take in what `sensors` show first.
+/// the planner's take in what `sensors` show first. Gives the bearing of the planner's waypoint
+/// (`None` when the planner is off or has nowhere to go).
 fn fuse_with_visits(
     sensors: &mdrl_core::RawSensors,
     pose: Pose,
@@ -644,7 +654,7 @@ fn fuse_with_visits(
     step: u64,
     config: &RunConfig,
     frame: &mut Frame,
-) {
+) -> Option<f32> {
     let (fusion, reward) = (&config.fusion, &config.reward);
     let Memories {
         novelty,
@@ -658,9 +668,11 @@ fn fuse_with_visits(
         seen.see(sensors, pose, fusion, reward);
         frontier_band::draw(frame, pose, seen, novelty, step, fusion, reward);
     }
-    // The planner plans only for its band.
-    if fusion.planner_rows > 0 {
-        let bearing = planner.observe(sensors, pose, collided);
-        planner_band::draw(frame, bearing, fusion);
+    // The planner plans only for its band and the reward that pays for following it.
+    if fusion.planner_rows == 0 && reward.planner_heading == 0.0 {
+        return None;
     }
+    let bearing = planner.observe(sensors, pose, collided);
+    planner_band::draw(frame, bearing, fusion);
+    bearing
 }

@@ -104,11 +104,12 @@ fn set(config: &mut RunConfig, field: usize, v: f64) {
         54 => config.dqn.priority_alpha = f,
         55 => config.dqn.priority_beta = f,
         56 => config.fusion.planner_rows = small(v, 100.0) as usize,
+        57 => config.reward.planner_heading = f,
         _ => config.seed = small(v, u64::MAX as f64),
     }
 }
 
-const FIELDS: usize = 58;
+const FIELDS: usize = 59;
 
 fn run_config() -> impl Strategy<Value = RunConfig> {
     (

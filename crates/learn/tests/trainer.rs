@@ -465,6 +465,93 @@ fn frontier_progress_changes_only_the_reward_and_by_at_most_its_rate_times_the_d
     );
 }
 
+#[test]
+fn a_resumed_run_following_the_planner_continues_exactly() {
+    // The heading reward reads the waypoint the state showed: the checkpoint must carry it
+    // with the planner's memory, or the resumed run's rewards differ from the straight run's.
+    let mut config = small("explore-dqn-novelty-led-n1", "simple");
+    config.fusion.planner_rows = 4;
+    config.reward.planner_heading = 20.0;
+    resumes_exactly(config);
+}
+
+#[test]
+fn the_planner_heading_changes_only_the_reward_and_by_at_most_its_rate_times_the_distance_driven() {
+    // Two drives of the same random actions with the planner band, with and without the heading
+    // reward (k = 20 per metre): the states are the same pixel for pixel, the rewards differ by
+    // at most k times the distance each step drove, and a move towards the band's brightest
+    // column is paid, one away from it charged.
+    let k = 20.0;
+    let drive = |heading: f32| {
+        let mut config = small("explore-dqn-novelty-led-n1", "simple");
+        config.steps = 300;
+        config.fusion.planner_rows = 4;
+        config.reward.planner_heading = heading;
+        config.actions.turn_hold_steps = 1;
+        config.actions.turn_commit_steps = 1;
+        let mut trainer = Trainer::new(config, body("simple", 6), &cpu_device()).unwrap();
+        trainer.set_learning(false);
+        trainer.set_exploration(Some(1.0));
+        let mut steps = vec![];
+        let mut pose = [0.0f32, 0.0];
+        let mut state = trainer.observe().to_vec();
+        while !trainer.is_finished() {
+            let report = trainer.step(0.0).unwrap();
+            let moved =
+                ((report.pose.x - pose[0]).powi(2) + (report.pose.y - pose[1]).powi(2)).sqrt();
+            pose = [report.pose.x, report.pose.y];
+            let next = trainer.observe().to_vec();
+            steps.push((state, report.action, report.reward, moved));
+            state = next;
+        }
+        steps
+    };
+    let (with, without) = (drive(k), drive(0.0));
+    let width = mdrl_core::FRAME_WIDTH;
+    let band = 8 * width..9 * width;
+    let (mut towards, mut away) = (0, 0);
+    for (step, ((state, action, reward, moved), (plain_state, _, plain_reward, _))) in
+        with.iter().zip(&without).enumerate().skip(1)
+    {
+        assert_eq!(
+            state, plain_state,
+            "step {step}: the frames are not touched"
+        );
+        let difference = reward - plain_reward;
+        assert!(
+            difference.abs() <= k * moved + 1e-4,
+            "step {step}: {difference} for a move of {moved} m"
+        );
+        // A Forward move that drove, with the waypoint shown within 13.5° of the heading
+        // (columns 37 to 42) or more than 90° off it (columns 0 to 19 and 60 to 79).
+        let brightest = state[band.clone()].iter().position(|&v| v == 1.0);
+        if *action != mdrl_core::Action::Discrete(mdrl_core::DiscreteAction::Forward)
+            || *moved < 0.04
+        {
+            continue;
+        }
+        match brightest {
+            Some(c) if (37..=42).contains(&c) => {
+                assert!(
+                    difference > 0.9 * k * moved,
+                    "step {step}: {difference} towards"
+                );
+                towards += 1;
+            }
+            Some(c) if c < 20 || c >= 60 => {
+                assert!(difference < 0.0, "step {step}: {difference} away");
+                away += 1;
+            }
+            _ => {}
+        }
+    }
+    // A random drive keeps few targets ahead (5 and 60 such moves in this one).
+    assert!(
+        towards >= 3 && away >= 3,
+        "{towards} moves towards, {away} away"
+    );
+}
+
 /// How often a 400-step random drive in `simple` chose Forward right after a step that ended
 /// with a bumper pressed, and how many such steps there were.
 fn forward_after_contact(config: RunConfig) -> (usize, usize) {
