@@ -538,7 +538,7 @@ fn the_planner_heading_changes_only_the_reward_and_by_at_most_its_rate_times_the
                 );
                 towards += 1;
             }
-            Some(c) if c < 20 || c >= 60 => {
+            Some(c) if !(20..60).contains(&c) => {
                 assert!(difference < 0.0, "step {step}: {difference} away");
                 away += 1;
             }
