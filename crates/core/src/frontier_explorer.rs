@@ -117,15 +117,7 @@ mod tests {
     use super::*;
     use crate::frame::{FRAME_HEIGHT, FRAME_WIDTH};
     use crate::frontier_planner::GIVE_UP_STEPS;
-
-    /// Readings of a body in the open: every depth pixel at `depth_m`, nothing near.
-    fn open(depth_m: f32) -> RawSensors {
-        RawSensors {
-            depth: vec![depth_m; FRAME_WIDTH * FRAME_HEIGHT],
-            ranges: [2.0; 3],
-            bumpers: [false; 3],
-        }
-    }
+    use crate::frontier_planner::tests::open;
 
     #[test]
     fn drives_at_seen_floor_ahead() {

@@ -406,12 +406,12 @@ impl<'de> Deserialize<'de> for FrontierPlanner {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
     use crate::frame::{FRAME_HEIGHT, FRAME_WIDTH};
 
     /// Readings of a body in the open: every depth pixel at `depth_m`, nothing near.
-    fn open(depth_m: f32) -> RawSensors {
+    pub(crate) fn open(depth_m: f32) -> RawSensors {
         RawSensors {
             depth: vec![depth_m; FRAME_WIDTH * FRAME_HEIGHT],
             ranges: [2.0; 3],

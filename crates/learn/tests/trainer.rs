@@ -183,6 +183,30 @@ fn the_visit_band_replaces_the_top_rows_of_each_frame_and_nothing_else() {
     );
 }
 
+/// The band rows `top..bottom` (flat offsets) of each state of a drive `with` a band, after
+/// checking that the rows above and below are those of the same drive `without` it and that the
+/// band's rows all repeat its first row: that first row of each state.
+fn band_rows<'a>(
+    with: &'a [Vec<f32>],
+    without: &[Vec<f32>],
+    top: usize,
+    bottom: usize,
+) -> Vec<&'a [f32]> {
+    let width = mdrl_core::FRAME_WIDTH;
+    with.iter()
+        .zip(without)
+        .map(|(w, p)| {
+            assert_eq!(w[..top], p[..top], "the bands above are the same");
+            assert_eq!(w[bottom..], p[bottom..], "the depth below is the same");
+            let band = &w[top..bottom];
+            for row in band.chunks_exact(width) {
+                assert_eq!(row, &band[..width]);
+            }
+            &band[..width]
+        })
+        .collect()
+}
+
 #[test]
 fn a_resumed_run_with_the_frontier_band_continues_exactly() {
     // The band is drawn from the floor seen and the cells visited: the checkpoint must carry
@@ -200,22 +224,14 @@ fn the_frontier_band_takes_the_rows_below_the_visit_band_and_shows_floor_out_of_
     let drive = |rows: usize| random_drive_states(|config| config.fusion.frontier_rows = rows);
     let (with, without) = (drive(4), drive(0));
     let width = mdrl_core::FRAME_WIDTH;
-    let (top, bottom) = (8 * width, 12 * width);
     let mut drawn = 0;
     let mut out_of_view = 0;
-    for (w, p) in with.iter().zip(&without) {
-        assert_eq!(w[..top], p[..top], "the visit band is the same");
-        assert_eq!(w[bottom..], p[bottom..], "the depth below is the same");
-        let band = &w[top..bottom];
-        for row in band.chunks_exact(width) {
-            assert_eq!(row, &band[..width]);
-        }
+    for band in band_rows(&with, &without, 8 * width, 12 * width) {
         drawn += usize::from(band.iter().any(|&v| v > 0.0));
         // The camera sees ±29°: columns 0 to 30 and 49 to 79 look more than 45° off the
         // heading.
         out_of_view += usize::from(
-            band[..width]
-                .iter()
+            band.iter()
                 .enumerate()
                 .any(|(u, &v)| (u <= 30 || u >= 49) && v > 0.0),
         );
@@ -246,30 +262,18 @@ fn the_planner_band_takes_the_rows_below_the_visit_band_and_points_beyond_the_vi
     let drive = |rows: usize| random_drive_states(|config| config.fusion.planner_rows = rows);
     let (with, without) = (drive(4), drive(0));
     let width = mdrl_core::FRAME_WIDTH;
-    let (top, bottom) = (8 * width, 12 * width);
     let mut lit = 0;
     let mut out_of_view = 0;
     let mut columns = std::collections::BTreeSet::new();
-    for (w, p) in with.iter().zip(&without) {
-        assert_eq!(w[..top], p[..top], "the visit band is the same");
-        assert_eq!(w[bottom..], p[bottom..], "the depth below is the same");
-        let band = &w[top..bottom];
-        for row in band.chunks_exact(width) {
-            assert_eq!(row, &band[..width]);
-        }
-        let brightest = band[..width].iter().filter(|&&v| v == 1.0).count();
-        let shown = band[..width].iter().filter(|&&v| v > 0.0).count();
+    for band in band_rows(&with, &without, 8 * width, 12 * width) {
+        let brightest = band.iter().filter(|&&v| v == 1.0).count();
+        let shown = band.iter().filter(|&&v| v > 0.0).count();
         if brightest == 0 {
-            assert_eq!(
-                shown,
-                0,
-                "nothing lit without a waypoint: {:?}",
-                &band[..width]
-            );
+            assert_eq!(shown, 0, "nothing lit without a waypoint: {band:?}");
             continue;
         }
-        assert_eq!((brightest, shown), (1, 7), "{:?}", &band[..width]);
-        let column = band[..width].iter().position(|&v| v == 1.0).unwrap();
+        assert_eq!((brightest, shown), (1, 7), "{band:?}");
+        let column = band.iter().position(|&v| v == 1.0).unwrap();
         lit += 1;
         columns.insert(column);
         // The camera sees ±29°: columns 0 to 30 and 49 to 79 look more than 45° off the
