@@ -5,18 +5,13 @@
 //! `wander` has no memory, so it says how far reacting alone gets. A learnt policy that beats
 //! it may still be far from what its sensors allow. This explorer keeps the memory the frontier
 //! band and the novelty bonus keep (floor cells of 0.25 m: which the camera has shown open, which
-//! the body has covered) and adds what no network here has, a search. Each step:
-//!
-//! 1. it marks the floor each image column shows open, stopping 0.55 m short of what the
-//!    column's level ray meets, and the cells whose centres are under the body;
-//! 2. it finds, by breadth-first search over the open cells, the frontier cell (seen open, not
-//!    yet covered, not given up) it can reach in the fewest steps, driving along the path plus
-//!    turning to face the cell, and keeps it until it is covered or given up;
-//! 3. it turns towards a point 0.75 m along the path, or drives Forward when it
-//!    faces it, unless a Forward move would run into something (a bumper, a blocked move, an IR
-//!    reading under 0.3 m): then the floor ahead is closed to the plan, the target given
-//!    up, and it turns towards the side with more room;
-//! 4. once every seen cell is covered it forgets what it covered and sweeps the same floor again.
+//! the body has covered) and adds what no network here has, a search: the memory and the search
+//! are `crate::frontier_planner`'s (the planner band shows the same plan to a network). Each
+//! step the explorer takes in the sensors, then turns towards the planner's waypoint, 0.75 m
+//! along the path to the frontier cell it can reach soonest, or drives Forward when it faces
+//! it, unless a Forward move would run into something (a bumper, a blocked move, an IR reading
+//! under 0.3 m): then the floor ahead is closed to the plan, the target given up, and it turns
+//! towards the side with more room.
 //!
 //! So it never steers at new floor behind a wall, as a straight-line distance would. It needs no
 //! more than the real robot has. It is deliberately simple (no obstacle inflation, no path
@@ -36,20 +31,15 @@ pub struct FrontierExplorer {
     planner: FrontierPlanner,
     /// A turn in progress and the steps it has left.
     turn: Option<(DiscreteAction, u32)>,
-    /// Radians one turning step turns, with the default actions and control period.
-    turn_per_step_rad: f32,
 }
 
 impl FrontierExplorer {
     /// An explorer that has seen nothing, drawing its random turn lengths from `seed`.
     pub fn new(seed: u64) -> Self {
-        let actions = crate::config::ActionConfig::default();
-        let period_s = crate::config::RobotConfig::default().control_period_s;
         Self {
             rng: Rng::new(seed),
             planner: FrontierPlanner::new(),
             turn: None,
-            turn_per_step_rad: actions.turn_rate_radps * period_s,
         }
     }
 
@@ -76,8 +66,7 @@ impl FrontierExplorer {
             // nearer than it reads): the floor just ahead is closed to the plan from now on,
             // and the body turns towards the side with more room. A round body turning in
             // place touches nothing new, so only a Forward move is ever held back.
-            self.planner.block_ahead(pose);
-            self.planner.give_up_target();
+            self.planner.abandon_ahead(pose);
             let ranges = sensors.ranges;
             let action = if ranges[RANGE_LEFT] >= ranges[RANGE_RIGHT] {
                 DiscreteAction::Left
@@ -92,7 +81,9 @@ impl FrontierExplorer {
         } else {
             DiscreteAction::Right
         };
-        let steps = (bearing.abs() / self.turn_per_step_rad).round().max(1.0) as u32;
+        let steps = (bearing.abs() / self.planner.turn_per_step_rad())
+            .round()
+            .max(1.0) as u32;
         self.start_turn(action, steps)
     }
 

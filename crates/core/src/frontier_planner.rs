@@ -124,8 +124,7 @@ impl FrontierPlanner {
         if bearing.abs() > ALIGNED_RAD || !forward_blocked(sensors, collided) {
             return Some(bearing);
         }
-        self.block_ahead(pose);
-        self.give_up_target();
+        self.abandon_ahead(pose);
         Some(bearing_to(self.waypoint(pose)?, pose))
     }
 
@@ -150,11 +149,19 @@ impl FrontierPlanner {
         self.plan(pose)
     }
 
-    /// Gives the current target up for good.
-    pub(crate) fn give_up_target(&mut self) {
+    /// What a Forward move held back towards the waypoint costs the plan: the floor just ahead
+    /// is closed to it from now on (`block_ahead`) and the target is given up
+    /// for good.
+    pub(crate) fn abandon_ahead(&mut self, pose: Pose) {
+        self.block_ahead(pose);
         if let Some((cell, _)) = self.target.take() {
             self.given_up.insert(cell);
         }
+    }
+
+    /// Radians one turning step turns, with the default actions and control period.
+    pub(crate) fn turn_per_step_rad(&self) -> f32 {
+        self.turn_per_step_rad
     }
 
     /// Cells seen open so far.
@@ -168,7 +175,7 @@ impl FrontierPlanner {
     }
 
     /// Closes the floor cells 0.25 and 0.5 m ahead of the body at `pose` to the plan.
-    pub(crate) fn block_ahead(&mut self, pose: Pose) {
+    fn block_ahead(&mut self, pose: Pose) {
         let (sin, cos) = pose.yaw.sin_cos();
         for d in [self.cell_m, 2.0 * self.cell_m] {
             let cell = cell_of(pose.x + cos * d, pose.y + sin * d, self.cell_m);

@@ -341,20 +341,7 @@ impl<B: Body> Trainer<B> {
     pub fn restart_stream(&mut self) -> Result<(), BodyError> {
         let sensors = self.body.sense()?;
         let pose = self.body.pose();
-        let memories = Memories {
-            novelty: &self.novelty,
-            seen: &mut self.seen,
-            planner: &mut self.planner,
-        };
-        self.planner_bearing = fuse_with_visits(
-            &sensors,
-            pose,
-            false,
-            memories,
-            self.step,
-            &self.config,
-            &mut self.frame,
-        );
+        self.fuse_frame(&sensors, pose, false);
         self.stack = FrameStack::new(self.config.memory.stack_frames)
             .expect("the run's memory size was checked when it started");
         self.stack.push(&self.frame);
@@ -367,6 +354,26 @@ impl<B: Body> Trainer<B> {
         self.held_turn = None;
         self.committed_turn = None;
         Ok(())
+    }
+
+    /// Fuses `sensors` into the trainer's frame, with the bands its run has drawn from its own
+    /// memories ([`fuse_with_visits`]), and keeps the planner's bearing for the heading reward
+    /// of the step that acts on this frame.
+    fn fuse_frame(&mut self, sensors: &mdrl_core::RawSensors, pose: Pose, collided: bool) {
+        let memories = Memories {
+            novelty: &self.novelty,
+            seen: &mut self.seen,
+            planner: &mut self.planner,
+        };
+        self.planner_bearing = fuse_with_visits(
+            sensors,
+            pose,
+            collided,
+            memories,
+            self.step,
+            &self.config,
+            &mut self.frame,
+        );
     }
 
     /// s_t, the state the next step acts on (`[n, 60, 80]` floats, newest frame first), for a
@@ -424,27 +431,16 @@ impl<B: Body> Trainer<B> {
         };
         self.step += 1;
         // The visits are kept when the bonus or the progress pays for them or a band shows them.
+        // (The planner band shows the planner's own memory, not these visits.)
         let novel = (rewards.novelty_bonus != 0.0
             || rewards.frontier_progress > 0.0
-            || fusion.overlay_rows() > 0)
+            || fusion.visit_rows > 0
+            || fusion.frontier_rows > 0)
             && self.novelty.enter(pose, self.step, rewards);
         let novelty_bonus = if novel { rewards.novelty_bonus } else { 0.0 };
-        let memories = Memories {
-            novelty: &self.novelty,
-            seen: &mut self.seen,
-            planner: &mut self.planner,
-        };
         // Along the waypoint s_t showed, before this step's view moves it.
         let heading = planner_heading(before, pose, self.planner_bearing, rewards);
-        self.planner_bearing = fuse_with_visits(
-            &sensors,
-            pose,
-            collided,
-            memories,
-            self.step,
-            &self.config,
-            &mut self.frame,
-        );
+        self.fuse_frame(&sensors, pose, collided);
         // Eq. 6, plus the novelty bonus, the frontier progress, the planner heading and the
         // reversal penalty when the run turns them on (all 0 in the paper's reward).
         let reward = reward(sensors.ranges, action, collided, &self.config.reward)
