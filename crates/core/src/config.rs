@@ -213,6 +213,13 @@ pub struct FusionConfig {
     /// the visit and frontier bands, at most [`MAX_VISIT_ROWS`] in all.
     #[cfg_attr(feature = "openapi", schema(minimum = 0, maximum = 15))]
     pub planner_rows: usize,
+    /// Let the planner drop the target it keeps for one that is cheaper, from where the body
+    /// now is, by more than one cell's drive (`crate::frontier_planner`; our extension, off in
+    /// every preset; docs/DECISIONS.md, "Re-targeting the planner"). A policy that steers
+    /// itself turns the body away from the planner's target, which then stays behind the body
+    /// until it is given up. No effect while the planner is off (no planner band and no
+    /// planner heading reward).
+    pub planner_retarget: bool,
     /// Show each column's clearance, not the camera's depth, where it is nearer: how far a
     /// disc of this radius (metres) could drive from the body's centre along the column
     /// before touching what the camera's level row and the IR sensors see, so that a gap
@@ -239,6 +246,7 @@ impl Default for FusionConfig {
             visit_rows: 0,
             frontier_rows: 0,
             planner_rows: 0,
+            planner_retarget: false,
             clearance_radius_m: 0.0,
             clearance_in_bands: false,
         }

@@ -18,6 +18,13 @@
 //!    to the plan and the target given up;
 //! 5. once every seen cell is covered it forgets what it covered and sweeps the same floor again.
 //!
+//! With re-targeting on (`fusion.planner_retarget`, for the planner band), step 2 looks for the
+//! cheapest frontier every step, from where the body now is, and drops the kept target for it
+//! when it is cheaper by more than one cell's drive. The baseline turns to face its target and
+//! drives to it, so its target stays ahead of it; a policy that steers itself, and the random
+//! actions it is evaluated with, turn the body away, and a kept target then stays behind the
+//! body until it is given up, up to [`GIVE_UP_STEPS`] steps later.
+//!
 //! So it never steers at new floor behind a wall, as a straight-line distance (the frontier
 //! band's) would. It needs no more than the real robot has. It is deliberately simple (no
 //! obstacle inflation, no path smoothing, no tuning on the evaluation worlds).
@@ -77,6 +84,8 @@ pub struct FrontierPlanner {
     pub(crate) given_up: HashSet<Cell>,
     /// The frontier cell pursued and for how many steps.
     pub(crate) target: Option<(Cell, u32)>,
+    /// Whether the kept target gives way to a frontier cheaper from where the body now is.
+    retarget: bool,
     fusion: FusionConfig,
     /// Side of the planner's cells, metres: the novelty bonus's default cell (0.25 m), as the
     /// frontier band's memory uses.
@@ -104,6 +113,7 @@ impl FrontierPlanner {
             blocked: HashSet::new(),
             given_up: HashSet::new(),
             target: None,
+            retarget: false,
             fusion: FusionConfig::default(),
             cell_m: RewardConfig::default().novelty_cell_m,
             turn_per_step_rad: actions.turn_rate_radps * period_s,
@@ -126,6 +136,12 @@ impl FrontierPlanner {
         }
         self.abandon_ahead(pose);
         Some(bearing_to(self.waypoint(pose)?, pose))
+    }
+
+    /// Turns re-targeting on or off (`fusion.planner_retarget`; off in a new planner). It is the
+    /// run's setting, not memory, so a checkpoint does not keep it.
+    pub fn set_retarget(&mut self, on: bool) {
+        self.retarget = on;
     }
 
     /// Counts one more step towards giving the current target up.
@@ -233,9 +249,11 @@ impl FrontierPlanner {
 
     /// The point to steer for: [`LOOKAHEAD_CELLS`] along the shortest path, over cells seen
     /// open or reached, to the target; `None` when no frontier cell can be reached. The target
-    /// is kept until it is reached or given up. Choosing the nearest frontier afresh every step
+    /// is kept until it is reached or given up, or, with re-targeting on, until another is
+    /// cheaper by more than a cell's drive. Choosing the nearest frontier afresh every step
     /// would spin the body in place: a turn shows new floor at the edge of the camera's view,
-    /// which is then the nearest frontier, so the next step turns further the same way.
+    /// which is then the nearest frontier, so the next step turns further the same way. The
+    /// margin keeps a target that a turn has made only a little dearer.
     fn plan(&mut self, pose: Pose) -> Option<(f32, f32)> {
         let start = cell_of(pose.x, pose.y, self.cell_m);
         let kept = self.target.and_then(|(goal, steps)| {
@@ -252,7 +270,17 @@ impl FrontierPlanner {
             path
         });
         let path = match kept {
-            Some(path) => path,
+            Some(path) if !self.retarget => path,
+            Some(path) => match self.cheapest_frontier(start, pose) {
+                Some(fresh)
+                    if self.steps_to(&fresh, pose) + self.steps_per_cell()
+                        < self.steps_to(&path, pose) =>
+                {
+                    self.target = Some((*fresh.last().expect("a path ends at its goal"), 0));
+                    fresh
+                }
+                _ => path,
+            },
             None => {
                 self.target = None;
                 let path = self.cheapest_frontier(start, pose)?;
@@ -263,21 +291,36 @@ impl FrontierPlanner {
         Some(self.centre(path[LOOKAHEAD_CELLS.min(path.len() - 1)]))
     }
 
+    /// Control steps a Forward move takes to cross one cell.
+    fn steps_per_cell(&self) -> f32 {
+        self.cell_m / self.forward_per_step_m
+    }
+
+    /// Control steps to the end of `path` from the body at `pose`: driving along it plus
+    /// turning to face its last cell, the cost [`FrontierPlanner::cheapest_frontier`] ranks by.
+    fn steps_to(&self, path: &[Cell], pose: Pose) -> f32 {
+        let goal = *path.last().expect("a path ends at its goal");
+        self.drive_and_turn_steps(goal, path.len() - 1, pose)
+    }
+
+    fn drive_and_turn_steps(&self, cell: Cell, depth: usize, pose: Pose) -> f32 {
+        depth as f32 * self.steps_per_cell()
+            + bearing_to(self.centre(cell), pose).abs() / self.turn_per_step_rad
+    }
+
     /// The path to the frontier cell the body can reach soonest: steps of driving along the
     /// shortest path plus steps of turning to face the cell. The nearest cell by path alone is
     /// often one beside the body, a quarter turn for one cell's gain.
     fn cheapest_frontier(&self, start: Cell, pose: Pose) -> Option<Vec<Cell>> {
-        let steps_per_cell = self.cell_m / self.forward_per_step_m;
         let mut best: Option<(f32, Cell)> = None;
         let parent = self.breadth_first(start, |cell, depth| {
-            let drive = depth as f32 * steps_per_cell;
+            let drive = depth as f32 * self.steps_per_cell();
             if best.is_some_and(|(cost, _)| drive > cost) {
                 // Every cell from here on costs more to drive to than the best costs in all.
                 return true;
             }
             if cell != start && self.is_frontier(cell) {
-                let bearing = bearing_to(self.centre(cell), pose);
-                let cost = drive + bearing.abs() / self.turn_per_step_rad;
+                let cost = self.drive_and_turn_steps(cell, depth as usize, pose);
                 if best.is_none_or(|(b, _)| cost < b) {
                     best = Some((cost, cell));
                 }
@@ -504,6 +547,44 @@ pub(crate) mod tests {
         assert!(planner.given_up.contains(&first));
         assert_ne!(planner.target.map(|t| t.0), Some(first));
         assert!(away.abs() > ALIGNED_RAD, "no longer straight ahead: {away}");
+    }
+
+    #[test]
+    fn with_re_targeting_a_target_left_behind_gives_way_to_one_ahead() {
+        // Open floor seen all round the body. Facing east, the planner targets the cell ahead,
+        // (1, 0). Then the body turns round where it stands, as a policy that steers itself may.
+        let planner_facing_east = |retarget| {
+            let mut planner = FrontierPlanner::new();
+            planner.set_retarget(retarget);
+            planner.seen = (-6..=6)
+                .flat_map(|x| (-3..=3).map(move |y| (x, y)))
+                .collect();
+            let bearing = planner.observe(&open(3.0), Pose::new(0.125, 0.125, 0.0), false);
+            assert!(bearing.expect("a waypoint").abs() < ALIGNED_RAD);
+            assert_eq!(planner.target.map(|t| t.0), Some((1, 0)));
+            planner
+        };
+        let facing = |yaw| Pose::new(0.125, 0.125, yaw);
+        let pi = std::f32::consts::PI;
+
+        // Without re-targeting the target stays behind the body.
+        let mut keeps = planner_facing_east(false);
+        let behind = keeps.observe(&open(3.0), facing(pi), false).unwrap();
+        assert!(behind.abs() > 3.0, "{behind}");
+        assert_eq!(keeps.target.map(|t| t.0), Some((1, 0)));
+
+        // With it, the cell ahead of the turned body is a cell's drive away where the old
+        // target is a cell's drive and a half turn: the plan turns with the body.
+        let mut turns = planner_facing_east(true);
+        let ahead = turns.observe(&open(3.0), facing(pi), false).unwrap();
+        assert!(ahead.abs() < ALIGNED_RAD, "{ahead}");
+        assert_eq!(turns.target, Some(((-1, 0), 0)));
+
+        // An eighth of a turn leaves no cell cheaper by a cell's drive: the target is kept,
+        // one step older.
+        let mut holds = planner_facing_east(true);
+        holds.observe(&open(3.0), facing(pi / 4.0), false).unwrap();
+        assert_eq!(holds.target, Some(((1, 0), 1)));
     }
 
     #[test]

@@ -668,6 +668,9 @@ fn fuse_with_visits(
     if fusion.planner_rows == 0 && reward.planner_heading == 0.0 {
         return None;
     }
+    // Re-targeting is the run's setting, not the planner's memory: set here, where the planner
+    // is driven, it holds for a fresh run and a resumed one alike.
+    planner.set_retarget(fusion.planner_retarget);
     let bearing = planner.observe(sensors, pose, collided);
     planner_band::draw(frame, bearing, fusion);
     bearing

@@ -105,11 +105,12 @@ fn set(config: &mut RunConfig, field: usize, v: f64) {
         55 => config.dqn.priority_beta = f,
         56 => config.fusion.planner_rows = small(v, 100.0) as usize,
         57 => config.reward.planner_heading = f,
+        58 => config.fusion.planner_retarget = v > 0.5,
         _ => config.seed = small(v, u64::MAX as f64),
     }
 }
 
-const FIELDS: usize = 59;
+const FIELDS: usize = 60;
 
 fn run_config() -> impl Strategy<Value = RunConfig> {
     (

@@ -289,6 +289,33 @@ fn the_planner_band_takes_the_rows_below_the_visit_band_and_points_beyond_the_vi
 }
 
 #[test]
+fn re_targeting_turns_the_planner_band_with_a_body_that_steers_itself() {
+    // Two drives of the same random actions with the planner band, with and without
+    // re-targeting. Random turns leave a kept target behind the body; re-targeting gives way
+    // to one ahead, so its band points behind the body (more than 90° off the heading) on
+    // fewer states.
+    let behind = |retarget: bool| {
+        let with = random_drive_states(|config| {
+            config.fusion.planner_rows = 4;
+            config.fusion.planner_retarget = retarget;
+        });
+        let without = random_drive_states(|_| {});
+        let width = mdrl_core::FRAME_WIDTH;
+        band_rows(&with, &without, 8 * width, 12 * width)
+            .into_iter()
+            .filter_map(|band| band.iter().position(|&v| v == 1.0))
+            // Column 39.5 is straight ahead and 80 columns go round the body: 20 are 90°.
+            .filter(|&column| (column as f32 - 39.5).abs() > 20.0)
+            .count()
+    };
+    let (kept, retargeted) = (behind(false), behind(true));
+    assert!(
+        2 * retargeted < kept,
+        "behind the body on {retargeted} states re-targeting, {kept} without"
+    );
+}
+
+#[test]
 fn a_resumed_run_with_frontier_progress_continues_exactly() {
     // The progress is measured on the floor seen and the cells visited, with no band drawn:
     // the checkpoint must carry both for the resumed run's rewards to be the straight run's.
@@ -476,6 +503,8 @@ fn a_resumed_run_following_the_planner_continues_exactly() {
     let mut config = small("explore-dqn-novelty-led-n1", "simple");
     config.fusion.planner_rows = 4;
     config.reward.planner_heading = 20.0;
+    // Re-targeting is the run's setting, which a resumed planner must be given again.
+    config.fusion.planner_retarget = true;
     resumes_exactly(config);
 }
 
