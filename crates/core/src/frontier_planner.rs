@@ -23,7 +23,7 @@
 //! when it is cheaper by more than one cell's drive. The baseline turns to face its target and
 //! drives to it, so its target stays ahead of it; a policy that steers itself, and the random
 //! actions it is evaluated with, turn the body away, and a kept target then stays behind the
-//! body until it is given up, up to [`GIVE_UP_STEPS`] steps later.
+//! body until it is given up, up to 60 steps later.
 //!
 //! So it never steers at new floor behind a wall, as a straight-line distance (the frontier
 //! band's) would. It needs no more than the real robot has. It is deliberately simple (no
