@@ -303,6 +303,8 @@ impl FrontierPlanner {
         self.drive_and_turn_steps(goal, path.len() - 1, pose)
     }
 
+    /// Control steps to reach `cell`, `depth` cells along a path, from the body at `pose`:
+    /// the drive plus the turn to face it.
     fn drive_and_turn_steps(&self, cell: Cell, depth: usize, pose: Pose) -> f32 {
         depth as f32 * self.steps_per_cell()
             + bearing_to(self.centre(cell), pose).abs() / self.turn_per_step_rad
