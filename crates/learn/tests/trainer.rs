@@ -294,12 +294,12 @@ fn re_targeting_turns_the_planner_band_with_a_body_that_steers_itself() {
     // re-targeting. Random turns leave a kept target behind the body; re-targeting gives way
     // to one ahead, so its band points behind the body (more than 90° off the heading) on
     // fewer states.
+    let without = random_drive_states(|_| {});
     let behind = |retarget: bool| {
         let with = random_drive_states(|config| {
             config.fusion.planner_rows = 4;
             config.fusion.planner_retarget = retarget;
         });
-        let without = random_drive_states(|_| {});
         let width = mdrl_core::FRAME_WIDTH;
         band_rows(&with, &without, 8 * width, 12 * width)
             .into_iter()
