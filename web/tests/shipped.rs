@@ -21,20 +21,25 @@ fn model(name: &str) -> Policy {
 
 #[test]
 fn every_shipped_model_decodes_into_the_current_networks() {
-    // The shipped DQN is the best exploring preset's, explore-dqn-novelty-led-n1
-    // (web/models/README.md). Its sweep named it as explore-dqn-visits-n1 with the reward
-    // changed, so that is the header's preset, and the reward and fusion are the preset's.
+    // The shipped DQN is a run of the config follow20-rt-clearance-hold3 (web/models/README.md):
+    // explore-dqn-novelty-led-n1 with the planner band, its heading reward, re-targeting, the
+    // clearance view and a turn held 3 steps. Its header carries that preset and the sweep's
+    // pinned config, field for field.
     let dqn = model("dqn-simple.mdrl");
     assert_eq!(
         (dqn.header.algorithm, dqn.stack_frames()),
         (Algorithm::Dqn, 1)
     );
-    assert_eq!(dqn.header.preset, "explore-dqn-visits-n1");
-    let preset = mdrl_learn::RunConfig::preset("explore-dqn-novelty-led-n1").unwrap();
+    assert_eq!(dqn.header.preset, "explore-dqn-novelty-led-n1");
+    let pinned = mdrl_learn::RunConfig::from_json(include_str!(
+        "../../results/explore-dqn-follow20-rt-clearance-hold3/configs/follow20-rt-clearance-hold3.json"
+    ))
+    .unwrap();
     let trained = dqn.run_config();
-    assert_eq!(trained.reward, preset.reward);
-    assert_eq!(trained.fusion, preset.fusion);
-    assert_eq!(trained.actions, preset.actions);
+    assert_eq!(trained.reward, pinned.reward);
+    assert_eq!(trained.fusion, pinned.fusion);
+    assert_eq!(trained.actions, pinned.actions);
+    assert_eq!(trained.actions.turn_hold_steps, 3);
     let ddpg = model("ddpg-simple.mdrl");
     assert_eq!(
         (ddpg.header.algorithm, ddpg.stack_frames()),
