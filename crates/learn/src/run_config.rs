@@ -169,7 +169,7 @@ impl Default for RunConfig {
 
 /// The names of the presets: the paper's experiments, then the project's own exploring DQN
 /// and DDPG (docs/DECISIONS.md, "The exploring presets").
-pub const PRESETS: [&str; 17] = [
+pub const PRESETS: [&str; 20] = [
     "dqn-n1",
     "dqn-n5",
     "dqn-n8",
@@ -183,6 +183,9 @@ pub const PRESETS: [&str; 17] = [
     "explore-dqn-novelty-led-n1",
     "explore-dqn-novelty-led-n5",
     "explore-dqn-novelty-led-n8",
+    "explore-dqn-planner-n1",
+    "explore-dqn-planner-n5",
+    "explore-dqn-planner-n8",
     "explore-ddpg",
     "explore-ddpg-visits",
     "explore-ddpg-commit",
@@ -196,7 +199,8 @@ impl RunConfig {
     /// DDPG `explore-ddpg` ([`RunConfig::explore_ddpg`]), and the exploring DQN that sees where
     /// it has been, `explore-dqn-visits-n1`, `-n5`, `-n8` ([`RunConfig::explore_dqn_visits`]),
     /// and that paid mostly for new floor, `explore-dqn-novelty-led-n1`, `-n5`, `-n8`
-    /// ([`RunConfig::explore_dqn_novelty_led`]),
+    /// ([`RunConfig::explore_dqn_novelty_led`]), and that led by the frontier planner,
+    /// `explore-dqn-planner-n1`, `-n5`, `-n8` ([`RunConfig::explore_dqn_planner`]),
     /// and its DDPG counterpart `explore-ddpg-visits` ([`RunConfig::explore_ddpg_visits`]), and
     /// that with its turns committed, `explore-ddpg-commit` ([`RunConfig::explore_ddpg_commit`]),
     /// and that with twice the turning cost, `explore-ddpg-turn` ([`RunConfig::explore_ddpg_turn`]).
@@ -212,6 +216,14 @@ impl RunConfig {
         }
         if name == "explore-ddpg-turn" {
             return Some(Self::explore_ddpg_turn());
+        }
+        if let Some(n) = name.strip_prefix("explore-dqn-planner-n") {
+            return match n {
+                "1" => Some(Self::explore_dqn_planner(name, 1)),
+                "5" => Some(Self::explore_dqn_planner(name, 5)),
+                "8" => Some(Self::explore_dqn_planner(name, 8)),
+                _ => None,
+            };
         }
         if let Some(n) = name.strip_prefix("explore-dqn-novelty-led-n") {
             return match n {
@@ -354,6 +366,41 @@ impl RunConfig {
                 ..visits.reward.clone()
             },
             ..visits
+        }
+    }
+
+    /// The exploring DQN led by the frontier planner: `explore-dqn-novelty-led-n{n}`
+    /// ([`RunConfig::explore_dqn_novelty_led`]) with the four changes that the development
+    /// sweeps `dev-planner`, `dev-follow10`, `dev-retarget-clearance` and `dev-hold3` passed one
+    /// after another (docs/DECISIONS.md, "The planner band" to "A shorter turn hold"):
+    /// - the planner band in 4 rows of the frame, the direction of the planner's shortest path
+    ///   to new floor (`fusion.planner_rows`), re-targeted as the body turns away
+    ///   (`fusion.planner_retarget`);
+    /// - 20 a metre paid for driving along that direction (`reward.planner_heading`);
+    /// - the clearance view: obstacles drawn as near as the body's edge, 0.18 m
+    ///   (`fusion.clearance_radius_m`);
+    /// - a turn held 3 steps instead of 4 (`actions.turn_hold_steps`).
+    ///
+    /// Its n = 1 is the config the shipped DQN was trained with, and its n = 1, 5 and 8 are the
+    /// configs of the sweep `explore-dqn-hold3-memory` (a test compares them field by field).
+    pub fn explore_dqn_planner(name: &str, n: usize) -> Self {
+        let led = Self::explore_dqn_novelty_led(name, n);
+        Self {
+            reward: RewardConfig {
+                planner_heading: 20.0,
+                ..led.reward.clone()
+            },
+            fusion: FusionConfig {
+                planner_rows: 4,
+                planner_retarget: true,
+                clearance_radius_m: 0.18,
+                ..led.fusion.clone()
+            },
+            actions: ActionConfig {
+                turn_hold_steps: 3,
+                ..led.actions.clone()
+            },
+            ..led
         }
     }
 
@@ -633,6 +680,33 @@ mod tests {
     }
 
     #[test]
+    fn the_planner_presets_are_the_configs_of_their_memory_sweep() {
+        // explore-dqn-hold3-memory trained these configs as explore-dqn-novelty-led-n{n} with
+        // the planner's fields named over it, before the preset had a name. A sweep sets the
+        // seed and keeps every checkpoint's weights for its checkpoint rule.
+        let pinned = [
+            (1, include_str!("../../../results/explore-dqn-hold3-memory/configs/hold3-n1.json")),
+            (5, include_str!("../../../results/explore-dqn-hold3-memory/configs/hold3-n5.json")),
+            (8, include_str!("../../../results/explore-dqn-hold3-memory/configs/hold3-n8.json")),
+        ];
+        for (n, json) in pinned {
+            let swept = RunConfig::from_json(json).unwrap();
+            assert_eq!(swept.preset, format!("explore-dqn-novelty-led-n{n}"));
+            let preset = RunConfig::preset(&format!("explore-dqn-planner-n{n}")).unwrap();
+            assert_eq!(
+                RunConfig {
+                    preset: swept.preset.clone(),
+                    seed: swept.seed,
+                    keep_weights: swept.keep_weights,
+                    ..preset
+                },
+                swept,
+                "n = {n}"
+            );
+        }
+    }
+
+    #[test]
     fn every_option_beyond_the_paper_is_off_in_its_presets_and_named_in_ours() {
         for name in ["dqn-n1", "dqn-n5", "dqn-n8", "ddpg"] {
             let paper = RunConfig::preset(name).unwrap();
@@ -702,6 +776,45 @@ mod tests {
             assert_ne!(led.reward, visits.reward);
         }
         assert!(RunConfig::preset("explore-dqn-novelty-led-n3").is_none());
+        for n in [1, 5, 8] {
+            // The planner presets are the novelty-led presets with the five fields changed.
+            let led = RunConfig::preset(&format!("explore-dqn-novelty-led-n{n}")).unwrap();
+            let planner = RunConfig::preset(&format!("explore-dqn-planner-n{n}")).unwrap();
+            assert_eq!(planner.preset, format!("explore-dqn-planner-n{n}"));
+            assert_eq!(
+                (
+                    planner.fusion.planner_rows,
+                    planner.fusion.planner_retarget,
+                    planner.fusion.clearance_radius_m,
+                    planner.reward.planner_heading,
+                    planner.actions.turn_hold_steps
+                ),
+                (4, true, 0.18, 20.0, 3)
+            );
+            let unled = RunConfig {
+                preset: led.preset.clone(),
+                reward: led.reward.clone(),
+                fusion: led.fusion.clone(),
+                actions: led.actions.clone(),
+                ..planner.clone()
+            };
+            assert_eq!(unled, led);
+            assert_eq!(
+                RewardConfig {
+                    planner_heading: 0.0,
+                    ..planner.reward.clone()
+                },
+                led.reward
+            );
+            assert_eq!(
+                ActionConfig {
+                    turn_hold_steps: 4,
+                    ..planner.actions.clone()
+                },
+                led.actions
+            );
+        }
+        assert!(RunConfig::preset("explore-dqn-planner-n3").is_none());
         let ddpg = RunConfig::preset("explore-ddpg").unwrap();
         let paper = RunConfig::preset("ddpg").unwrap();
         assert_eq!(
