@@ -685,9 +685,18 @@ mod tests {
         // the planner's fields named over it, before the preset had a name. A sweep sets the
         // seed and keeps every checkpoint's weights for its checkpoint rule.
         let pinned = [
-            (1, include_str!("../../../results/explore-dqn-hold3-memory/configs/hold3-n1.json")),
-            (5, include_str!("../../../results/explore-dqn-hold3-memory/configs/hold3-n5.json")),
-            (8, include_str!("../../../results/explore-dqn-hold3-memory/configs/hold3-n8.json")),
+            (
+                1,
+                include_str!("../../../results/explore-dqn-hold3-memory/configs/hold3-n1.json"),
+            ),
+            (
+                5,
+                include_str!("../../../results/explore-dqn-hold3-memory/configs/hold3-n5.json"),
+            ),
+            (
+                8,
+                include_str!("../../../results/explore-dqn-hold3-memory/configs/hold3-n8.json"),
+            ),
         ];
         for (n, json) in pinned {
             let swept = RunConfig::from_json(json).unwrap();
