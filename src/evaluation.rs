@@ -7,7 +7,7 @@ use mdrl_core::{
     Action, ActionConfig, BaselineAgent, BaselinePolicy, Body, Frame, FusionConfig, RawSensors,
     RewardConfig, fusion, reward,
 };
-use mdrl_learn::{Algorithm, Policy, RunConfig, Trainer, cpu_device};
+use mdrl_learn::{Algorithm, Decision, Policy, RunConfig, Trainer, cpu_device};
 use mdrl_sim::{SimBody, SimConfig, World};
 use serde::{Deserialize, Serialize};
 
@@ -129,6 +129,17 @@ pub struct TraceStep {
     pub collided: bool,
     /// The step's reward.
     pub reward: f32,
+    /// How a DQN's action came about: `held` (a held turn went on), `greedy` or `random` (ε's
+    /// draw chose it, which may be the greedy action too). Absent for DDPG.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub decision: Option<&'static str>,
+    /// At a DQN's decision, the best open action by its Q values: what greedy would have taken.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub greedy: Option<String>,
+    /// The bearing of the planner's waypoint in the state acted on, radians to the left of the
+    /// heading. Absent when the run has no planner or it had nowhere to go.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub planner_bearing: Option<f32>,
 }
 
 /// Runs trained weights in `world`. Learning, if asked, starts once a batch fits.
@@ -194,6 +205,16 @@ pub fn evaluate_policy_traced(
             bumpers: report.bumpers,
             collided: report.collided,
             reward: report.reward,
+            decision: report.decision.map(|d| match d {
+                Decision::Held => "held",
+                Decision::Chosen(c) if c.random => "random",
+                Decision::Chosen(_) => "greedy",
+            }),
+            greedy: report.decision.and_then(|d| match d {
+                Decision::Held => None,
+                Decision::Chosen(c) => Some(format!("{:?}", c.best).to_lowercase()),
+            }),
+            planner_bearing: report.planner_bearing,
         })?;
         record = report.record.or(record);
     }

@@ -177,6 +177,10 @@ fn a_run_resumed_from_its_checkpoint_records_what_an_uninterrupted_run_records()
             .collect();
         let best = (0..3).max_by(|&a, &b| q[a].total_cmp(&q[b])).unwrap();
         assert_eq!(action, ["left", "right", "forward"][best], "{line}");
+        // The paper's preset chooses every step; greedy, each choice is the best open action.
+        assert_eq!(line["decision"], "greedy", "{line}");
+        assert_eq!(line["greedy"], action, "{line}");
+        assert!(line.get("planner_bearing").is_none(), "no planner: {line}");
     }
 
     assert!(

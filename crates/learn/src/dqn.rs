@@ -597,24 +597,50 @@ pub fn explore_without(
     epsilon: f32,
     rng: &mut Rng,
 ) -> DiscreteAction {
-    if closed == [false; 3] {
-        return explore(q, epsilon, rng);
-    }
+    choose_without(q, closed, epsilon, rng).action
+}
+
+/// One ε-greedy decision and how it came about: the action taken, the best open action by Q,
+/// and whether ε's draw picked the action (it may pick the best one too).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Choice {
+    /// The action taken.
+    pub action: DiscreteAction,
+    /// The open action with the largest Q value (the first on ties): the greedy choice.
+    pub best: DiscreteAction,
+    /// Whether ε's draw chose `action`.
+    pub random: bool,
+}
+
+/// [`explore_without`], saying how the action came about (for traces: `mdrl eval --trace`).
+/// It draws from `rng` exactly as [`explore`] does when nothing is closed (one uniform draw
+/// against ε, then one of the open actions), so a run's actions do not depend on which is
+/// called.
+pub fn choose_without(q: [f32; 3], closed: [bool; 3], epsilon: f32, rng: &mut Rng) -> Choice {
     let open: Vec<DiscreteAction> = DiscreteAction::ALL
         .into_iter()
         .filter(|a| !closed[a.index()])
         .collect();
     assert!(!open.is_empty(), "at least one action stays open");
-    if rng.next_f32() < epsilon {
-        open[rng.below(open.len() as u32) as usize]
-    } else {
-        let mut best = open[0];
-        for &a in &open[1..] {
-            if q[a.index()] > q[best.index()] {
-                best = a;
-            }
+    let mut best = open[0];
+    for &a in &open[1..] {
+        if q[a.index()] > q[best.index()] {
+            best = a;
         }
-        best
+    }
+    if rng.next_f32() < epsilon {
+        let action = open[rng.below(open.len() as u32) as usize];
+        Choice {
+            action,
+            best,
+            random: true,
+        }
+    } else {
+        Choice {
+            action: best,
+            best,
+            random: false,
+        }
     }
 }
 
@@ -657,6 +683,33 @@ mod tests {
             seen[1] > 100 && seen[2] > 100,
             "the open two are drawn alike: {seen:?}"
         );
+    }
+
+    #[test]
+    fn a_choice_says_how_it_came_about_and_draws_as_explore_does() {
+        // The same draws as `explore` with nothing closed, so a traced drive is the drive.
+        let (mut a, mut b) = (Rng::new(11), Rng::new(11));
+        let mut random = 0;
+        for i in 0..2_000 {
+            let q = [(i % 7) as f32, (i % 5) as f32, (i % 3) as f32 * 2.0];
+            let choice = choose_without(q, [false; 3], 0.3, &mut a);
+            assert_eq!(choice.action, explore(q, 0.3, &mut b), "draw {i}");
+            assert_eq!(choice.best, greedy(q), "draw {i}");
+            if choice.random {
+                random += 1;
+            } else {
+                assert_eq!(choice.action, choice.best, "draw {i}");
+            }
+        }
+        assert!((500..700).contains(&random), "about 0.3 of 2,000: {random}");
+        // The best open action, where the best of all is closed.
+        let choice = choose_without([3.0, 1.0, 5.0], [false, false, true], 0.0, &mut a);
+        assert_eq!(
+            (choice.action, choice.best, choice.random),
+            (DiscreteAction::Left, DiscreteAction::Left, false)
+        );
+        let choice = choose_without([3.0, 1.0, 5.0], [false, false, true], 1.0, &mut a);
+        assert!(choice.random && choice.best == DiscreteAction::Left);
     }
 
     #[test]

@@ -47,7 +47,7 @@ pub use job::{Job, JobError};
 pub use metrics::{MetricRecord, names as metric_names};
 pub use replay::{Batch, Replay};
 pub use run_config::{Algorithm, BackendKind, PRESETS, RunConfig};
-pub use trainer::{Agent, PolicyOutputs, StepReport, TrainError, Trainer};
+pub use trainer::{Agent, Decision, PolicyOutputs, StepReport, TrainError, Trainer};
 pub use weights::{Policy, TrainingSettings, WeightsError, WeightsHeader};
 
 /// The default device: burn's pure-Rust CPU backend.

@@ -87,6 +87,21 @@ pub struct StepReport {
     pub actor_loss: Option<f32>,
     /// A metrics record, when the step closed a window.
     pub record: Option<MetricRecord>,
+    /// How a DQN step's action came about (`None` for DDPG): a held turn, or an ε-greedy
+    /// decision with its best open action.
+    pub decision: Option<Decision>,
+    /// The bearing of the planner's waypoint that the state acted on showed, radians to the
+    /// left of the heading (`None` when the planner is off or had nowhere to go).
+    pub planner_bearing: Option<f32>,
+}
+
+/// How a DQN step's action came about, for traces (`mdrl eval --trace`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Decision {
+    /// A held turn went on (`actions.turn_hold_steps`); nothing was chosen.
+    Held,
+    /// An ε-greedy decision.
+    Chosen(dqn::Choice),
 }
 
 /// Why a trainer could not start.
@@ -394,14 +409,16 @@ impl<B: Body> Trainer<B> {
         now_s: f64,
     ) -> Result<StepReport, BodyError> {
         let exploration = self.exploration();
-        let (action, stored) = match (&self.agent, outputs) {
+        // What s_t showed of the plan, before this step's view moves it.
+        let planner_bearing = self.planner_bearing;
+        let (action, stored, decision) = match (&self.agent, outputs) {
             (Agent::Dqn(_), PolicyOutputs::Q(q)) => {
-                let a = self.discrete_action(q, exploration);
-                (Action::Discrete(a), [a.index() as f32, 0.0])
+                let (a, decision) = self.discrete_action(q, exploration);
+                (Action::Discrete(a), [a.index() as f32, 0.0], Some(decision))
             }
             (Agent::Ddpg(_), PolicyOutputs::Actor(clean)) => {
                 let a = self.continuous_action(clean, exploration);
-                (Action::Continuous(a), [a.turn, a.gas])
+                (Action::Continuous(a), [a.turn, a.gas], None)
             }
             _ => {
                 return Err(BodyError::new(
@@ -553,16 +570,18 @@ impl<B: Body> Trainer<B> {
             td_loss,
             actor_loss,
             record,
+            decision,
+            planner_bearing,
         })
     }
 
     /// The DQN's action: the held turn while one runs, else ε-greedy on `q` (Algorithm 1, line
     /// 33) with the opposite of a committed turn closed; a new turn starts a hold or a
     /// commitment when `actions.turn_hold_steps` or `turn_commit_steps` is above 1.
-    fn discrete_action(&mut self, q: [f32; 3], epsilon: f32) -> DiscreteAction {
+    fn discrete_action(&mut self, q: [f32; 3], epsilon: f32) -> (DiscreteAction, Decision) {
         if let Some((action, left)) = self.held_turn {
             self.held_turn = (left > 1).then_some((action, left - 1));
-            return action;
+            return (action, Decision::Held);
         }
         let mut closed = [false; 3];
         if let Some(opposite) = self
@@ -577,7 +596,8 @@ impl<B: Body> Trainer<B> {
         {
             closed[DiscreteAction::Forward.index()] = true;
         }
-        let action = dqn::explore_without(q, closed, epsilon, &mut self.rng);
+        let choice = dqn::choose_without(q, closed, epsilon, &mut self.rng);
+        let action = choice.action;
         let (hold, commit) = (
             self.config.actions.turn_hold_steps,
             self.config.actions.turn_commit_steps,
@@ -590,7 +610,7 @@ impl<B: Body> Trainer<B> {
             action.is_turning().then_some(action),
             commit,
         );
-        action
+        (action, Decision::Chosen(choice))
     }
 
     /// The DDPG's action: μ(s) plus the exploration noise (Algorithm 1, line 48), its gas closed

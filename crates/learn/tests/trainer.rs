@@ -817,6 +817,61 @@ fn a_held_turn_runs_its_whole_hold_before_the_policy_chooses_again() {
     );
 }
 
+#[test]
+fn each_step_reports_how_its_action_came_about_and_the_plan_it_saw() {
+    use mdrl_learn::Decision;
+    let mut config = small("explore-dqn-planner-n1", "simple");
+    config.steps = 400;
+    let mut trainer = Trainer::new(config, body("simple", 4), &cpu_device()).unwrap();
+    trainer.set_learning(false);
+    trainer.set_exploration(Some(0.5));
+    let reports: Vec<_> = (0..400).map(|_| trainer.step(0.0).unwrap()).collect();
+    let mut held_left = 0;
+    let (mut random, mut decisions) = (0, 0);
+    for (i, report) in reports.iter().enumerate() {
+        let action = match report.action {
+            mdrl_core::Action::Discrete(a) => a,
+            _ => panic!("a DQN acts discretely"),
+        };
+        match report.decision.expect("a DQN step says how it chose") {
+            Decision::Held => {
+                assert!(held_left > 0, "step {i}: held with no hold running");
+                assert!(action.is_turning(), "step {i}: only turns are held");
+                held_left -= 1;
+            }
+            Decision::Chosen(choice) => {
+                assert_eq!(held_left, 0, "step {i}: chose inside a hold of 3");
+                assert_eq!(choice.action, action, "step {i}");
+                if !choice.random {
+                    assert_eq!(choice.best, action, "step {i}: greedy takes the best");
+                }
+                decisions += 1;
+                random += usize::from(choice.random);
+                if action.is_turning() {
+                    held_left = 2;
+                }
+            }
+        }
+    }
+    assert!(
+        decisions > 100 && (decisions / 4..decisions * 3 / 4).contains(&random),
+        "about half of {decisions} decisions drawn at random: {random}"
+    );
+    // The planner's waypoint, once it has seen floor to go to.
+    let bearings: Vec<f32> = reports.iter().filter_map(|r| r.planner_bearing).collect();
+    assert!(bearings.len() > 200, "{} of 400 steps", bearings.len());
+    assert!(bearings.iter().all(|b| b.abs() <= std::f32::consts::PI));
+    // Without the planner there is none.
+    let mut plain = Trainer::new(
+        small("explore-dqn-novelty-led-n1", "simple"),
+        body("simple", 4),
+        &cpu_device(),
+    )
+    .unwrap();
+    plain.set_learning(false);
+    assert!((0..50).all(|_| plain.step(0.0).unwrap().planner_bearing.is_none()));
+}
+
 /// Runs `config` straight and in two halves through a checkpoint, checks they agree, and
 /// returns the resumed run's records.
 fn resumes_exactly(mut config: RunConfig) -> Vec<mdrl_learn::MetricRecord> {
