@@ -389,6 +389,18 @@ pub struct RewardConfig {
     /// (docs/DECISIONS.md, "Following the planner"). 0 in every preset.
     #[cfg_attr(feature = "openapi", schema(minimum = 0.0))]
     pub planner_heading: f32,
+    /// Paid per radian a step turns the body towards the frontier planner's waypoint as the
+    /// state it acted on showed it (the waypoint's bearing after the step, taken as that
+    /// bearing less the turn, nearer to 0), charged per radian it turns away; nothing where
+    /// the planner had nowhere to go or the heading did not change. `planner_heading` pays
+    /// only for displacement, so a turn in place towards a waypoint 90° off earns nothing for
+    /// the 8 steps it takes while eq. 6 pays 2 a step more for Forward, and at γ = 0.9 the
+    /// drive along the plan after them is worth less than that: a policy that chooses every
+    /// step drove past the doorways the plan pointed through (docs/DECISIONS.md, "Turning
+    /// towards the plan"). At 10, a turn step (0.2 rad) straight towards the waypoint earns 2,
+    /// what eq. 6's motion term puts between Forward and a turn. 0 in every preset.
+    #[cfg_attr(feature = "openapi", schema(minimum = 0.0))]
+    pub planner_turn: f32,
 }
 
 impl Default for RewardConfig {
@@ -404,6 +416,7 @@ impl Default for RewardConfig {
             reversal_penalty: 0.0,
             frontier_progress: 0.0,
             planner_heading: 0.0,
+            planner_turn: 0.0,
         }
     }
 }
@@ -419,6 +432,7 @@ impl RewardConfig {
         non_negative("reversal_penalty", self.reversal_penalty)?;
         non_negative("frontier_progress", self.frontier_progress)?;
         non_negative("planner_heading", self.planner_heading)?;
+        non_negative("planner_turn", self.planner_turn)?;
         positive("novelty_cell_m", self.novelty_cell_m)?;
         if self.novelty_cell_m < 0.01 {
             return Err(ConfigError::new(

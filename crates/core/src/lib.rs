@@ -48,6 +48,6 @@ pub use frontier_planner::FrontierPlanner;
 pub use fusion::fuse;
 pub use kinematics::{Pose, Twist, normalize_angle};
 pub use novelty::NoveltyMemory;
-pub use reward::{frontier_progress, planner_heading, reversal_penalty, reward};
+pub use reward::{frontier_progress, planner_heading, planner_turn, reversal_penalty, reward};
 pub use rng::Rng;
 pub use sensors::{RANGE_CENTRE, RANGE_LEFT, RANGE_RIGHT, RawSensors};

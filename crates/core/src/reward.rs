@@ -2,7 +2,7 @@
 
 use crate::action::Action;
 use crate::config::RewardConfig;
-use crate::kinematics::Pose;
+use crate::kinematics::{Pose, normalize_angle};
 
 /// `R = (s_left + s_centre + s_right) + w (A_forward − A_turning)`, ranges scaled to [0, 1],
 /// `w` the config's `motion_weight` (1 in the paper's reward).
@@ -70,6 +70,26 @@ pub fn planner_heading(
     };
     let (sin, cos) = (before.yaw + bearing).sin_cos();
     config.planner_heading * ((after.x - before.x) * cos + (after.y - before.y) * sin)
+}
+
+/// The planner turn reward of a step that took the body from `before` to `after`, when the
+/// state it acted on showed the frontier planner's waypoint at `bearing` radians from the
+/// heading at `before`: `planner_turn` × how much nearer to 0 the step's turn brought that
+/// bearing, |bearing| − |bearing − Δyaw| (radians), negative for a turn away, 0 without a
+/// waypoint or a turn (our extension, 0 in the paper's reward). The waypoint is taken where the
+/// state showed it, so under one plan the turns of a closed loop sum to 0 and a change of plan
+/// is never paid; no step earns more than `planner_turn` × |Δyaw|. The bearing's change from
+/// the body's own move is left out: it is small at the waypoint's 0.75 m, and the heading
+/// reward pays for the move.
+pub fn planner_turn(before: Pose, after: Pose, bearing: Option<f32>, config: &RewardConfig) -> f32 {
+    let Some(bearing) = bearing else {
+        return 0.0;
+    };
+    let turned = normalize_angle(after.yaw - before.yaw);
+    if config.planner_turn == 0.0 || turned == 0.0 {
+        return 0.0;
+    }
+    config.planner_turn * (bearing.abs() - normalize_angle(bearing - turned).abs())
 }
 
 #[cfg(test)]
@@ -203,6 +223,49 @@ mod tests {
             &penalised,
         );
         assert!((hit - 0.5).abs() < 1e-6);
+    }
+
+    #[test]
+    fn the_planner_turn_pays_the_turn_towards_the_waypoint() {
+        let config = RewardConfig {
+            planner_turn: 10.0,
+            ..RewardConfig::default()
+        };
+        let before = Pose::new(1.0, 2.0, 3.0);
+        let left = Pose::new(1.0, 2.0, 3.2); // 0.2 rad to the left, across ±π
+        let right = Pose::new(1.0, 2.0, 2.8);
+        let paid = |after, bearing| planner_turn(before, after, bearing, &config);
+        // The waypoint 90° to the left: a left turn brings it 0.2 rad nearer, a right one
+        // takes it 0.2 rad further.
+        let side = Some(std::f32::consts::FRAC_PI_2);
+        assert!(
+            (paid(left, side) - 2.0).abs() < 1e-4,
+            "{}",
+            paid(left, side)
+        );
+        assert!((paid(right, side) + 2.0).abs() < 1e-4);
+        // A turn past the waypoint earns only what it brought nearer: from 0.1 rad left to
+        // 0.1 rad right is no nearer.
+        assert!(paid(left, Some(0.1)).abs() < 1e-4);
+        assert!((paid(left, Some(0.15)) - 1.0).abs() < 1e-4);
+        // Behind the body either turn brings it nearer (from π to 0.2 short of it).
+        assert!((paid(left, Some(std::f32::consts::PI)) - 2.0).abs() < 1e-4);
+        // A move without a turn, no waypoint, or the term off: nothing.
+        let forward = Pose::new(1.05, 2.0, 3.0);
+        assert_eq!(paid(forward, side), 0.0);
+        assert_eq!(paid(left, None), 0.0);
+        assert_eq!(
+            planner_turn(before, left, side, &RewardConfig::default()),
+            0.0
+        );
+        // A closed loop under one plan sums to 0: left then back right.
+        let back = planner_turn(
+            left,
+            before,
+            Some(std::f32::consts::FRAC_PI_2 - 0.2),
+            &config,
+        );
+        assert!((paid(left, side) + back).abs() < 1e-4);
     }
 
     #[test]

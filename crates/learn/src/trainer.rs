@@ -7,8 +7,8 @@ use burn::prelude::Device;
 use mdrl_core::{
     Action, Body, BodyError, BodyErrorKind, ConfigError, ContinuousAction, DiscreteAction,
     FRAME_LEN, Frame, FrameStack, FrontierPlanner, NoveltyMemory, Pose, Rng, SeenFloor,
-    frontier_band, frontier_progress, fusion, planner_band, planner_heading, reversal_penalty,
-    reward, visit_band,
+    frontier_band, frontier_progress, fusion, planner_band, planner_heading, planner_turn,
+    reversal_penalty, reward, visit_band,
 };
 
 use crate::ddpg::{self, DdpgAgent};
@@ -456,7 +456,8 @@ impl<B: Body> Trainer<B> {
             && self.novelty.enter(pose, self.step, rewards);
         let novelty_bonus = if novel { rewards.novelty_bonus } else { 0.0 };
         // Along the waypoint s_t showed, before this step's view moves it.
-        let heading = planner_heading(before, pose, self.planner_bearing, rewards);
+        let heading = planner_heading(before, pose, self.planner_bearing, rewards)
+            + planner_turn(before, pose, self.planner_bearing, rewards);
         self.fuse_frame(&sensors, pose, collided);
         // Eq. 6, plus the novelty bonus, the frontier progress, the planner heading and the
         // reversal penalty when the run turns them on (all 0 in the paper's reward).
@@ -684,8 +685,8 @@ fn fuse_with_visits(
         seen.see(sensors, pose, fusion, reward);
         frontier_band::draw(frame, pose, seen, novelty, step, fusion, reward);
     }
-    // The planner plans only for its band and the reward that pays for following it.
-    if fusion.planner_rows == 0 && reward.planner_heading == 0.0 {
+    // The planner plans only for its band and the rewards that pay for following it.
+    if fusion.planner_rows == 0 && reward.planner_heading == 0.0 && reward.planner_turn == 0.0 {
         return None;
     }
     // Re-targeting is the run's setting, not the planner's memory: set here, where the planner

@@ -509,6 +509,56 @@ fn a_resumed_run_following_the_planner_continues_exactly() {
 }
 
 #[test]
+fn the_planner_turn_changes_only_the_reward_and_by_at_most_its_rate_times_the_turn() {
+    // The same random drive with the planner band, with and without the turn reward (k = 10
+    // per radian), no heading reward: the states are the same pixel for pixel, and the rewards
+    // differ by at most k times each step's turn, by nothing on a step that did not turn, and
+    // on some turns by a payment, on others by a charge.
+    let k = 10.0;
+    let drive = |turn: f32| {
+        let mut config = small("explore-dqn-novelty-led-n1", "simple");
+        config.steps = 300;
+        config.fusion.planner_rows = 4;
+        config.reward.planner_turn = turn;
+        config.actions.turn_hold_steps = 1;
+        config.actions.turn_commit_steps = 1;
+        let mut trainer = Trainer::new(config, body("simple", 6), &cpu_device()).unwrap();
+        trainer.set_learning(false);
+        trainer.set_exploration(Some(1.0));
+        let mut steps = vec![];
+        let mut yaw = trainer.body().pose().yaw;
+        while !trainer.is_finished() {
+            let report = trainer.step(0.0).unwrap();
+            let turned = mdrl_core::normalize_angle(report.pose.yaw - yaw);
+            yaw = report.pose.yaw;
+            steps.push((trainer.observe().to_vec(), report.reward, turned));
+        }
+        steps
+    };
+    let (with, without) = (drive(k), drive(0.0));
+    let (mut paid, mut charged) = (0, 0);
+    for (step, ((state, reward, turned), (plain_state, plain_reward, _))) in
+        with.iter().zip(&without).enumerate()
+    {
+        assert_eq!(
+            state, plain_state,
+            "step {step}: the frames are not touched"
+        );
+        let difference = reward - plain_reward;
+        assert!(
+            difference.abs() <= k * turned.abs() + 1e-4,
+            "step {step}: {difference} for a turn of {turned} rad"
+        );
+        if *turned == 0.0 {
+            assert_eq!(difference, 0.0, "step {step}: no turn, no payment");
+        }
+        paid += usize::from(difference > 0.5);
+        charged += usize::from(difference < -0.5);
+    }
+    assert!(paid > 10 && charged > 10, "paid {paid}, charged {charged}");
+}
+
+#[test]
 fn the_planner_heading_changes_only_the_reward_and_by_at_most_its_rate_times_the_distance_driven() {
     // Two drives of the same random actions with the planner band, with and without the heading
     // reward (k = 20 per metre): the states are the same pixel for pixel, the rewards differ by
