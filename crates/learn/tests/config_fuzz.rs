@@ -106,11 +106,12 @@ fn set(config: &mut RunConfig, field: usize, v: f64) {
         56 => config.fusion.planner_rows = small(v, 100.0) as usize,
         57 => config.reward.planner_heading = f,
         58 => config.fusion.planner_retarget = v > 0.5,
+        59 => config.reward.planner_turn = f,
         _ => config.seed = small(v, u64::MAX as f64),
     }
 }
 
-const FIELDS: usize = 60;
+const FIELDS: usize = 61;
 
 fn run_config() -> impl Strategy<Value = RunConfig> {
     (
