@@ -529,3 +529,107 @@ fn a_run_whose_checkpoint_was_lost_trains_again_from_the_start_and_drops_its_old
         "the drive of the lost weights is made again"
     );
 }
+
+#[test]
+fn a_finished_run_copied_into_a_sweep_that_asks_for_more_steps_trains_on_to_them() {
+    // The small sweep's run of 60 steps, copied into a sweep whose config asks for 120: it goes
+    // on from its checkpoint, and its windows are those of a run of 120 steps from the start.
+    let tmp = TempDir::new("sweep-longer");
+    let short = write_small_sweep(&tmp.0);
+    let long = tmp.0.join("longer.json");
+    std::fs::write(
+        &long,
+        std::fs::read_to_string(&short)
+            .unwrap()
+            .replace("\"steps\": 60", "\"steps\": 120"),
+    )
+    .unwrap();
+    let sweep = |file: &Path, out: &Path| {
+        ok(&[
+            "sweep",
+            file.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ])
+    };
+    let (first, extended, straight) = (
+        tmp.0.join("first"),
+        tmp.0.join("extended"),
+        tmp.0.join("straight"),
+    );
+    sweep(&short, &first);
+    sweep(&long, &straight);
+    let run = "runs/n1/seed-3";
+    // The longer sweep's config is pinned before the shorter run is copied in (a sweep pins
+    // what its first trained run was trained with where it finds no pinned config).
+    std::fs::create_dir_all(extended.join("configs")).unwrap();
+    std::fs::copy(
+        straight.join("configs/n1.json"),
+        extended.join("configs/n1.json"),
+    )
+    .unwrap();
+    std::fs::create_dir_all(extended.join("runs/n1")).unwrap();
+    let copied = ok_copy(&first.join(run), &extended.join(run));
+    assert!(copied.join("checkpoint.bin").is_file());
+    assert_eq!(run_record(&copied)["steps"], 60);
+    sweep(&long, &extended);
+
+    let without_clock = |run: &Path| -> Vec<Value> {
+        std::fs::read_to_string(run.join("metrics.jsonl"))
+            .unwrap()
+            .lines()
+            .map(|line| {
+                let mut record: Value = serde_json::from_str(line).unwrap();
+                record.as_object_mut().unwrap().remove("charts/SPS");
+                record
+            })
+            .collect()
+    };
+    assert_eq!(metric_steps(&copied), [20, 40, 60, 80, 100, 120]);
+    assert_eq!(
+        without_clock(&copied),
+        without_clock(&straight.join(run)),
+        "the windows of a 120-step run"
+    );
+    let record = run_record(&copied);
+    assert_eq!(
+        (record["finished"].clone(), record["steps"].clone()),
+        (true.into(), 120.into())
+    );
+    let segments = record["segments"].as_array().unwrap();
+    assert_eq!(
+        (
+            segments[1]["from_step"].clone(),
+            segments[1]["to_step"].clone()
+        ),
+        (60.into(), 120.into()),
+        "{record}"
+    );
+    // The final weights are now step 120's, and its drive was made again from them.
+    let choice: Value =
+        serde_json::from_slice(&std::fs::read(copied.join("choice.json")).unwrap()).unwrap();
+    let straight_choice: Value =
+        serde_json::from_slice(&std::fs::read(straight.join(run).join("choice.json")).unwrap())
+            .unwrap();
+    assert_eq!(choice, straight_choice);
+    let drive = "eval/simple__eps-0__seed-7.json";
+    assert_eq!(
+        std::fs::read(copied.join(drive)).unwrap(),
+        std::fs::read(straight.join(run).join(drive)).unwrap()
+    );
+}
+
+/// Copies the run directory `from` to `to` (files and the folders in it), returning `to`.
+fn ok_copy(from: &Path, to: &Path) -> PathBuf {
+    std::fs::create_dir_all(to).unwrap();
+    for entry in std::fs::read_dir(from).unwrap() {
+        let entry = entry.unwrap();
+        let target = to.join(entry.file_name());
+        if entry.file_type().unwrap().is_dir() {
+            ok_copy(&entry.path(), &target);
+        } else {
+            std::fs::copy(entry.path(), &target).unwrap();
+        }
+    }
+    to.to_path_buf()
+}

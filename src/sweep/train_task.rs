@@ -1,8 +1,9 @@
-//! Training one run of a sweep, or continuing it: a finished run is left alone, a run with a
-//! checkpoint resumes from it (its metrics after the checkpoint dropped, so no window is
+//! Training one run of a sweep, or continuing it: a finished run is left alone (unless its
+//! config now asks for more steps than it was trained for: then it goes on to them), a run with
+//! a checkpoint resumes from it (its metrics after the checkpoint dropped, so no window is
 //! duplicated or missing), and anything else (a run never started, or one whose checkpoint was
-//! lost) starts from its config. `run.json` is rewritten at
-//! every checkpoint with the run's provenance and wall time so far.
+//! lost) starts from its config. `run.json` is rewritten at every checkpoint with the run's
+//! provenance and wall time so far.
 
 use std::path::Path;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -35,15 +36,29 @@ pub fn train(
 ) -> Result<Trained, String> {
     let record_path = dir.join(layout::RUN_RECORD);
     let previous: Option<RunRecord> = layout::read_json(&record_path);
-    if previous.as_ref().is_some_and(|r| r.finished) {
+    if previous
+        .as_ref()
+        .is_some_and(|r| r.finished && r.steps >= config.steps)
+    {
         return Ok(Trained::AlreadyDone);
     }
+    let budget = config.steps;
     let mut job = if dir.join(files::CONFIG).is_file() {
         Job::resume(dir, sim_body).map_err(|e| format!("resuming {}: {e}", dir.display()))?
     } else {
         let body = sim_body(&config).map_err(|e| e.to_string())?;
         Job::create(dir, config, body).map_err(|e| format!("creating {}: {e}", dir.display()))?
     };
+    // A run trained to fewer steps than its config now asks for (a config given a longer
+    // budget, its shorter runs copied in) goes on from its checkpoint: every schedule runs on
+    // absolute steps, so it trains what a run of the whole budget from step 0 would. Its
+    // weights choice and evaluation drives are of the shorter run and are made again; its
+    // validation drives of earlier checkpoints stay, as those weights do.
+    if job.trainer().config().steps < budget {
+        job.set_step_budget(budget)
+            .map_err(|e| format!("extending {}: {e}", dir.display()))?;
+        forget_choice_and_evaluations(dir)?;
+    }
     // A run whose checkpoint is gone (a machine that kept only the committed text files) starts
     // again from step 0 above; the segments of its lost work go with it, so the record's wall
     // time and provenance describe the weights this run will have.
@@ -103,19 +118,28 @@ pub fn train(
 /// starts again from step 0: they drove weights that are gone, and the sweep reuses any drive
 /// file it finds.
 fn forget_drives_of_lost_weights(dir: &Path) -> Result<(), String> {
-    for folder in [layout::VALIDATION_DIR, layout::EVAL_DIR] {
-        match std::fs::remove_dir_all(dir.join(folder)) {
-            Err(e) if e.kind() != std::io::ErrorKind::NotFound => {
-                return Err(format!("removing {}: {e}", dir.join(folder).display()));
-            }
-            _ => {}
-        }
-    }
+    remove_dir(&dir.join(layout::VALIDATION_DIR))?;
+    forget_choice_and_evaluations(dir)
+}
+
+/// Removes a run's weights choice and the evaluation drives of the weights it chose.
+fn forget_choice_and_evaluations(dir: &Path) -> Result<(), String> {
+    remove_dir(&dir.join(layout::EVAL_DIR))?;
     match std::fs::remove_file(dir.join(layout::CHOICE)) {
         Err(e) if e.kind() != std::io::ErrorKind::NotFound => Err(format!(
             "removing {}: {e}",
             dir.join(layout::CHOICE).display()
         )),
+        _ => Ok(()),
+    }
+}
+
+/// Removes `folder` and what is in it, if it is there.
+fn remove_dir(folder: &Path) -> Result<(), String> {
+    match std::fs::remove_dir_all(folder) {
+        Err(e) if e.kind() != std::io::ErrorKind::NotFound => {
+            Err(format!("removing {}: {e}", folder.display()))
+        }
         _ => Ok(()),
     }
 }
