@@ -508,6 +508,21 @@ fn a_resumed_run_following_the_planner_continues_exactly() {
     resumes_exactly(config);
 }
 
+/// A trainer for a 300-step drive of uniformly random actions, every step chosen, in `simple`
+/// with the planner band, not learning, with `change` made to its config.
+fn random_planner_drive(change: impl FnOnce(&mut RunConfig)) -> Trainer<SimBody> {
+    let mut config = small("explore-dqn-novelty-led-n1", "simple");
+    config.steps = 300;
+    config.fusion.planner_rows = 4;
+    config.actions.turn_hold_steps = 1;
+    config.actions.turn_commit_steps = 1;
+    change(&mut config);
+    let mut trainer = Trainer::new(config, body("simple", 6), &cpu_device()).unwrap();
+    trainer.set_learning(false);
+    trainer.set_exploration(Some(1.0));
+    trainer
+}
+
 #[test]
 fn the_planner_turn_changes_only_the_reward_and_by_at_most_its_rate_times_the_turn() {
     // The same random drive with the planner band, with and without the turn reward (k = 10
@@ -516,15 +531,7 @@ fn the_planner_turn_changes_only_the_reward_and_by_at_most_its_rate_times_the_tu
     // on some turns by a payment, on others by a charge.
     let k = 10.0;
     let drive = |turn: f32| {
-        let mut config = small("explore-dqn-novelty-led-n1", "simple");
-        config.steps = 300;
-        config.fusion.planner_rows = 4;
-        config.reward.planner_turn = turn;
-        config.actions.turn_hold_steps = 1;
-        config.actions.turn_commit_steps = 1;
-        let mut trainer = Trainer::new(config, body("simple", 6), &cpu_device()).unwrap();
-        trainer.set_learning(false);
-        trainer.set_exploration(Some(1.0));
+        let mut trainer = random_planner_drive(|config| config.reward.planner_turn = turn);
         let mut steps = vec![];
         let mut yaw = trainer.body().pose().yaw;
         while !trainer.is_finished() {
@@ -566,15 +573,7 @@ fn the_planner_heading_changes_only_the_reward_and_by_at_most_its_rate_times_the
     // column is paid, one away from it charged.
     let k = 20.0;
     let drive = |heading: f32| {
-        let mut config = small("explore-dqn-novelty-led-n1", "simple");
-        config.steps = 300;
-        config.fusion.planner_rows = 4;
-        config.reward.planner_heading = heading;
-        config.actions.turn_hold_steps = 1;
-        config.actions.turn_commit_steps = 1;
-        let mut trainer = Trainer::new(config, body("simple", 6), &cpu_device()).unwrap();
-        trainer.set_learning(false);
-        trainer.set_exploration(Some(1.0));
+        let mut trainer = random_planner_drive(|config| config.reward.planner_heading = heading);
         let mut steps = vec![];
         let mut pose = [0.0f32, 0.0];
         let mut state = trainer.observe().to_vec();
