@@ -569,7 +569,7 @@ fn a_finished_run_copied_into_a_sweep_that_asks_for_more_steps_trains_on_to_them
     )
     .unwrap();
     std::fs::create_dir_all(extended.join("runs/n1")).unwrap();
-    let copied = ok_copy(&first.join(run), &extended.join(run));
+    let copied = copy_dir(&first.join(run), &extended.join(run));
     assert!(copied.join("checkpoint.bin").is_file());
     assert_eq!(run_record(&copied)["steps"], 60);
     sweep(&long, &extended);
@@ -620,13 +620,13 @@ fn a_finished_run_copied_into_a_sweep_that_asks_for_more_steps_trains_on_to_them
 }
 
 /// Copies the run directory `from` to `to` (files and the folders in it), returning `to`.
-fn ok_copy(from: &Path, to: &Path) -> PathBuf {
+fn copy_dir(from: &Path, to: &Path) -> PathBuf {
     std::fs::create_dir_all(to).unwrap();
     for entry in std::fs::read_dir(from).unwrap() {
         let entry = entry.unwrap();
         let target = to.join(entry.file_name());
         if entry.file_type().unwrap().is_dir() {
-            ok_copy(&entry.path(), &target);
+            copy_dir(&entry.path(), &target);
         } else {
             std::fs::copy(entry.path(), &target).unwrap();
         }

@@ -27,7 +27,7 @@ fn the_golden_digest_holds_in_the_browser() {
 #[wasm_bindgen_test]
 fn the_shipped_policy_loads_and_acts_in_the_browser() {
     let mut viewer = Viewer::new(SIMPLE, SHIPPED_DQN, 7).expect("the shipped weights load");
-    // The shipped DQN stacks one frame (follow20-rt-clearance-hold3, web/models/README.md).
+    // The shipped DQN stacks one frame (explore-dqn-planner-n1, web/models/README.md).
     assert_eq!(viewer.stack_frames(), 1);
     for k in 0..20 {
         viewer.step(f64::from(k) * 200.0).expect("a step");

@@ -40,6 +40,12 @@ fn every_shipped_model_decodes_into_the_current_networks() {
     assert_eq!(trained.fusion, pinned.fusion);
     assert_eq!(trained.actions, pinned.actions);
     assert_eq!(trained.actions.turn_hold_steps, 3);
+    // That config is the preset explore-dqn-planner-n1, named once its memory comparison ran.
+    let preset = mdrl_learn::RunConfig::preset("explore-dqn-planner-n1").unwrap();
+    assert_eq!(
+        (&trained.reward, &trained.fusion, &trained.actions),
+        (&preset.reward, &preset.fusion, &preset.actions)
+    );
     let ddpg = model("ddpg-simple.mdrl");
     assert_eq!(
         (ddpg.header.algorithm, ddpg.stack_frames()),

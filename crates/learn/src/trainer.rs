@@ -455,9 +455,9 @@ impl<B: Body> Trainer<B> {
             || fusion.frontier_rows > 0)
             && self.novelty.enter(pose, self.step, rewards);
         let novelty_bonus = if novel { rewards.novelty_bonus } else { 0.0 };
-        // Along the waypoint s_t showed, before this step's view moves it.
-        let heading = planner_heading(before, pose, self.planner_bearing, rewards)
-            + planner_turn(before, pose, self.planner_bearing, rewards);
+        // Along the waypoint s_t showed (taken before this step's view moves it).
+        let heading = planner_heading(before, pose, planner_bearing, rewards)
+            + planner_turn(before, pose, planner_bearing, rewards);
         self.fuse_frame(&sensors, pose, collided);
         // Eq. 6, plus the novelty bonus, the frontier progress, the planner heading and the
         // reversal penalty when the run turns them on (all 0 in the paper's reward).
